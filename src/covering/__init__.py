@@ -1,0 +1,9 @@
+"""Deep covering options (Jinnai, Park, Machado & Konidaris, ICLR 2020).
+
+Options for exploration built from a learned Laplacian eigenfunction. Importing the package
+registers its Gymnasium environments under the `covering/` namespace.
+"""
+
+__version__ = "0.1.0"
+
+from covering import envs as _envs  # noqa: E402,F401  (registers environments)
