@@ -1,0 +1,121 @@
+"""The `covering` command: `eigen`, `coverage`, `cover-time` (see `covering <command> --help`).
+
+Bad input ends with one line on stderr, `covering: error: ...`, and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from covering.cliargs import add_config_args, build
+from covering.config import DiscoveryConfig, EigenConfig, GridSampleConfig, OptionConfig
+
+
+def _common(parser: argparse.ArgumentParser, *, env_default: str) -> None:
+    parser.add_argument("--env", default=env_default,
+                        help=f"environment, grid:MAP with MAP a bundled name or a path "
+                             f"(default: {env_default})")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--progress", action="store_true", help="show progress bars")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="covering", description=(
+        "Deep covering options (Jinnai et al., ICLR 2020): learn Laplacian eigenfunctions and "
+        "build exploration options from them."))
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    eigen = sub.add_parser("eigen", help="learn f on a grid and compare it with the exact "
+                                         "Fiedler vector")
+    _common(eigen, env_default="grid:GridRoom-16")
+    eigen.add_argument("--obs", default="xy", choices=("xy", "onehot", "image"),
+                       help="observation kind f is learned on (default: xy)")
+    eigen.add_argument("--output", metavar="DIR",
+                       help="write eigenfunction.csv (row,col,f), config.json and the weights")
+    add_config_args(eigen, GridSampleConfig, title="sampling")
+    add_config_args(eigen, EigenConfig, title="eigenfunction")
+
+    coverage = sub.add_parser("coverage", help="the paper's Figure 4 protocol on a grid: "
+                                               "cells visited without and with options")
+    _common(coverage, env_default="grid:fourroom")
+    coverage.add_argument("--options", type=int, default=1, help="options to discover")
+    coverage.add_argument("--steps", type=int, default=100, help="steps per walk")
+    coverage.add_argument("--walks", type=int, default=10, help="walks per measurement")
+    coverage.add_argument("--seeds", type=int, default=5,
+                          help="number of seeds, from --seed on (default: 5)")
+    add_config_args(coverage, DiscoveryConfig, title="discovery")
+    add_config_args(coverage, EigenConfig, title="eigenfunction")
+    add_config_args(coverage, OptionConfig, title="option")
+
+    cover = sub.add_parser("cover-time", help="cover time of a random walk with the options "
+                                              "found by a method")
+    _common(cover, env_default="grid:fourroom")
+    cover.add_argument("--method", default="none", choices=("none", "covering", "dco"),
+                       help="none, exact tabular covering options, or deep covering options")
+    cover.add_argument("--options", type=int, default=0, help="number of options")
+    cover.add_argument("--walks", type=int, default=200, help="Monte Carlo walks")
+    cover.add_argument("--max-steps", type=int, default=60_000,
+                       help="step cap per walk; walks that hit it are reported as censored")
+    add_config_args(cover, DiscoveryConfig, title="discovery", defaults={"start": "uniform"})
+    add_config_args(cover, EigenConfig, title="eigenfunction")
+    add_config_args(cover, OptionConfig, title="option")
+    return parser
+
+
+def _print(result: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(result))
+        return
+    width = max(len(k) for k in result)
+    for key, value in result.items():
+        if isinstance(value, float):
+            value = f"{value:.6g}"
+        elif isinstance(value, list) and value and isinstance(value[0], float):
+            value = "[" + ", ".join(f"{v:.4g}" for v in value) + "]"
+        print(f"{key:<{width}}  {value}")
+
+
+def run(args: argparse.Namespace) -> dict:
+    from covering import commands
+
+    grid = commands.parse_env(args.env)
+    if args.command == "eigen":
+        return commands.run_eigen(grid, eigen=build(EigenConfig, args),
+                                  sample=build(GridSampleConfig, args), obs=args.obs,
+                                  seed=args.seed, output=args.output, progress=args.progress)
+    if args.command == "coverage":
+        return commands.run_coverage(grid, n_options=args.options, steps=args.steps,
+                                     seeds=args.seeds, seed=args.seed, walks=args.walks,
+                                     eigen=build(EigenConfig, args),
+                                     option=build(OptionConfig, args),
+                                     discovery=build(DiscoveryConfig, args),
+                                     progress=args.progress)
+    return commands.run_cover_time(grid, method=args.method, n_options=args.options,
+                                   walks=args.walks, max_steps=args.max_steps, seed=args.seed,
+                                   eigen=build(EigenConfig, args),
+                                   option=build(OptionConfig, args),
+                                   discovery=build(DiscoveryConfig, args),
+                                   progress=args.progress)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from covering.eigenfunction import DatasetError
+    from covering.io import CheckpointError
+
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    try:
+        result = run(args)
+    except (ValueError, DatasetError, CheckpointError, OSError) as err:
+        # ConfigError and MapError are ValueErrors: all user-facing, one line each.
+        print(f"covering: error: {err}", file=sys.stderr)
+        return 2
+    _print(result, args.json)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

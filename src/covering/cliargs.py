@@ -1,0 +1,53 @@
+"""Command-line options generated from the frozen configuration dataclasses.
+
+Each field becomes `--field-name` with its type, default and help text (`metadata["help"]`);
+booleans become `--name / --no-name`, tuples take several values. `build` turns the parsed
+arguments back into the dataclass, whose own validation then reports bad values.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import typing
+
+
+def _option(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def add_config_args(parser: argparse.ArgumentParser, cls, *, title: str | None = None,
+                    defaults: dict | None = None) -> None:
+    """Add one option per field of dataclass `cls`; `defaults` overrides field defaults."""
+    group = parser.add_argument_group(title or cls.__name__, (cls.__doc__ or "").strip())
+    hints = typing.get_type_hints(cls)
+    defaults = defaults or {}
+    for field in dataclasses.fields(cls):
+        default = defaults.get(field.name, field.default)
+        help_text = field.metadata.get("help", "")
+        kind = hints[field.name]
+        kwargs: dict = {"dest": f"{cls.__name__}.{field.name}", "default": default}
+        if kind is bool:
+            group.add_argument(_option(field.name), action=argparse.BooleanOptionalAction,
+                               help=f"{help_text} (default: {default})", **kwargs)
+            continue
+        if typing.get_origin(kind) is tuple:
+            item = typing.get_args(kind)[0]
+            kwargs.update(nargs="+", type=item, metavar=item.__name__.upper())
+        else:
+            kwargs.update(type=kind, metavar=kind.__name__.upper())
+        if "choices" in field.metadata:
+            kwargs["choices"] = field.metadata["choices"]
+            kwargs.pop("metavar", None)
+        shown = "inf" if isinstance(default, float) and math.isinf(default) else default
+        group.add_argument(_option(field.name), help=f"{help_text} (default: {shown})", **kwargs)
+
+
+def build(cls, namespace: argparse.Namespace):
+    """The dataclass `cls` from parsed arguments added by `add_config_args`."""
+    values = {}
+    for field in dataclasses.fields(cls):
+        value = getattr(namespace, f"{cls.__name__}.{field.name}")
+        values[field.name] = tuple(value) if isinstance(value, list) else value
+    return cls(**values)

@@ -1,0 +1,143 @@
+"""Frozen configuration dataclasses, one per component; defaults live here and only here.
+
+Every field carries its help text in `metadata["help"]`; the CLI is generated from these
+classes (`covering.cliargs`), and the resolved configuration is saved next to every result.
+Values are validated on construction, so bad input fails early with a one-line message.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+OBJECTIVES = ("gdo", "ggdo", "allo")
+
+
+def arg(default, help: str, **kwargs):
+    """A dataclass field with its CLI help text."""
+    return field(default=default, metadata={"help": help, **kwargs})
+
+
+class ConfigError(ValueError):
+    """A configuration value out of range; the message names the field and the fix."""
+
+
+def _require(ok: bool, message: str) -> None:
+    if not ok:
+        raise ConfigError(message)
+
+
+@dataclass(frozen=True)
+class EigenConfig:
+    """How f, the Laplacian eigenfunction, is learned from transitions."""
+
+    objective: str = arg("gdo", "objective: gdo (the paper's, errata fixed), ggdo or allo",
+                         choices=OBJECTIVES)
+    d: int = arg(2, "number of eigenfunctions learned, the constant one included (gdo with "
+                    "d = 2 is the paper's Eq. 5)")
+    eta: float = arg(0.05, "repulsion weight of gdo/ggdo (the paper's Lagrange multiplier); "
+                           "eta = 1 lets the repulsive term drown the tiny grid eigenvalues")
+    hidden: tuple[int, ...] = arg((256, 256), "hidden layer widths of the MLP")
+    lr: float = arg(1e-3, "Adam learning rate")
+    batch_size: int = arg(1024, "transitions (and repulsive states) per minibatch")
+    train_steps: int = arg(2000, "gradient steps of training")
+    pair_discount: float = arg(0.9, "pairs (s_t, s_t+j) with j ~ Geometric(1 - discount); "
+                                    "0 uses consecutive transitions only")
+    barrier_init: float = arg(2.0, "ALLO: initial barrier coefficient b (> 2)")
+    barrier_lr: float = arg(1.0, "ALLO: barrier growth rate")
+    dual_lr: float = arg(0.01, "ALLO: dual-variable ascent rate")
+    max_seconds: float = arg(math.inf, "stop training after this many seconds")
+
+    def __post_init__(self):
+        _require(self.objective in OBJECTIVES,
+                 f"objective must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
+        _require(self.d >= 2, f"d must be at least 2 (the constant and f), got {self.d}")
+        _require(self.eta > 0 and math.isfinite(self.eta),
+                 f"eta must be a positive number, got {self.eta}")
+        _require(len(self.hidden) >= 1 and all(h > 0 for h in self.hidden),
+                 f"hidden must list positive layer widths, got {self.hidden}")
+        _require(self.lr > 0, f"lr must be positive, got {self.lr}")
+        _require(self.batch_size > 0, f"batch_size must be positive, got {self.batch_size}")
+        _require(self.train_steps > 0, f"train_steps must be positive, got {self.train_steps}")
+        _require(0 <= self.pair_discount < 1,
+                 f"pair_discount must be in [0, 1), got {self.pair_discount}")
+        _require(self.max_seconds > 0, f"max_seconds must be positive, got {self.max_seconds}")
+
+
+@dataclass(frozen=True)
+class GridSampleConfig:
+    """How transitions are sampled on a grid for learning f."""
+
+    transitions: int = arg(50_000, "number of transitions to sample")
+    walk_length: int = arg(50, "steps per random walk (each starts in a random free cell)")
+
+    def __post_init__(self):
+        _require(self.transitions > 0, f"transitions must be positive, got {self.transitions}")
+        _require(self.walk_length > 0, f"walk_length must be positive, got {self.walk_length}")
+
+
+@dataclass(frozen=True)
+class OptionConfig:
+    """How an option is built from f (Algorithm 1)."""
+
+    k: float = arg(30.0, "percentile of f over the dataset's states below which the option "
+                         "terminates (0-100)")
+    orient: bool = arg(True, "flip f so that the termination set lies away from the "
+                             "behaviour's start states")
+    gamma: float = arg(0.99, "discount of the option policy's Q-learning")
+    alpha: float = arg(0.1, "step size of the option policy's tabular Q-learning")
+    sweeps: int = arg(30, "passes of off-policy Q-learning over the dataset")
+
+    def __post_init__(self):
+        _require(0 <= self.k <= 100 and math.isfinite(self.k),
+                 f"percentile k must be in [0, 100], got {self.k}")
+        _require(0 <= self.gamma < 1, f"gamma must be in [0, 1), got {self.gamma}")
+        _require(0 < self.alpha <= 1, f"alpha must be in (0, 1], got {self.alpha}")
+        _require(self.sweeps > 0, f"sweeps must be positive, got {self.sweeps}")
+
+
+@dataclass(frozen=True)
+class DiscoveryConfig:
+    """How the behaviour samples H before each option is built."""
+
+    trajectories: int = arg(20, "trajectories sampled before each option")
+    trajectory_length: int = arg(500, "primitive steps per trajectory")
+    start: str = arg("fixed", "where trajectories start: fixed (the map's start cell) or "
+                              "uniform (a random free cell)", choices=("fixed", "uniform"))
+    obs: str = arg("xy", "observation kind f is learned on", choices=("xy", "onehot", "image"))
+
+    def __post_init__(self):
+        _require(self.trajectories > 0, f"trajectories must be positive, got {self.trajectories}")
+        _require(self.trajectory_length > 0,
+                 f"trajectory_length must be positive, got {self.trajectory_length}")
+
+
+
+def to_dict(config) -> dict:
+    """A JSON-ready dict of a config (tuples become lists, inf becomes a string)."""
+    out = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if isinstance(value, tuple):
+            value = list(value)
+        if isinstance(value, float) and math.isinf(value):
+            value = "inf"
+        out[f.name] = value
+    return out
+
+
+def from_dict(cls, data: dict):
+    """Inverse of `to_dict`; unknown keys are an error."""
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = set(data) - set(names)
+    if unknown:
+        raise ConfigError(f"unknown {cls.__name__} fields: {', '.join(sorted(unknown))}")
+    kwargs = {}
+    for name, value in data.items():
+        if isinstance(value, list):
+            value = tuple(value)
+        if value == "inf":
+            value = math.inf
+        kwargs[name] = value
+    return cls(**kwargs)

@@ -1,0 +1,310 @@
+"""Learning f, the second Laplacian eigenfunction, from transitions (Algorithm 1, line 2).
+
+`train_eigenfunction` fits a network on a `Transitions` dataset by minibatch descent on one of
+the objectives in `covering.laplacian`. Each step draws pairs (s_t, s_t+j) from the dataset
+(j = 1, or j geometric, which has the same eigenvectors: a function of P is a power series in
+P) and repulsive states u, v independently from the dataset's states. The returned
+`Eigenfunction` evaluates f on a batch of observations and saves as safetensors plus JSON.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+import covering
+from covering import laplacian
+from covering.config import EigenConfig, from_dict, to_dict
+from covering.io import CheckpointError, atomic_write_json, load_tensors, read_json, save_tensors
+from covering.types import Transitions
+
+FORMAT = "covering.eigenfunction/1"
+
+
+class DatasetError(ValueError):
+    """A dataset that cannot be learned from; the message says what is wrong."""
+
+
+def check_transitions(data: Transitions) -> None:
+    """Refuse empty, NaN or ill-shaped datasets with a one-line message."""
+    n = data.action.shape[0]
+    if n == 0:
+        raise DatasetError("the dataset holds no transitions: sample some before learning f")
+    if data.obs.shape != data.next_obs.shape or data.obs.shape[0] != n:
+        raise DatasetError(f"obs {data.obs.shape} and next_obs {data.next_obs.shape} must have "
+                           f"the same shape with {n} rows")
+    if data.continues.shape != (n,):
+        raise DatasetError(f"continues must have shape ({n},), got {data.continues.shape}")
+    for name in ("obs", "next_obs"):
+        values = getattr(data, name)
+        if np.issubdtype(values.dtype, np.floating) and not np.isfinite(values).all():
+            raise DatasetError(f"the dataset's {name} holds NaN or infinite values: clean it "
+                               "before learning f")
+
+
+# --- network --------------------------------------------------------------------------------
+
+def _mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int) -> nn.Sequential:
+    layers, width = [], in_dim
+    for h in hidden:
+        layers += [nn.Linear(width, h), nn.ReLU()]
+        width = h
+    layers.append(nn.Linear(width, out_dim))
+    return nn.Sequential(*layers)
+
+
+def _cnn(shape: tuple[int, ...], hidden: tuple[int, ...], out_dim: int) -> nn.Sequential:
+    """The paper's Atari torso (32 8x8/4, 64 4x4/2, fc) for large images; 3x3 convs for small."""
+    height, width, channels = shape
+    if min(height, width) >= 36:
+        convs = [nn.Conv2d(channels, 32, 8, stride=4), nn.ReLU(),
+                 nn.Conv2d(32, 64, 4, stride=2), nn.ReLU()]
+    else:
+        convs = [nn.Conv2d(channels, 16, 3, padding=1), nn.ReLU(),
+                 nn.Conv2d(16, 32, 3, stride=2, padding=1), nn.ReLU()]
+    torso = nn.Sequential(*convs, nn.Flatten())
+    with torch.no_grad():
+        flat = torso(torch.zeros(1, channels, height, width)).shape[1]
+    return nn.Sequential(torso, _mlp(flat, hidden, out_dim))
+
+
+class EigenNet(nn.Module):
+    """Observations -> d_learned function values; normalises inputs itself."""
+
+    def __init__(self, obs_shape: tuple[int, ...], hidden: tuple[int, ...], out_dim: int,
+                 obs_mean: np.ndarray, obs_std: np.ndarray):
+        super().__init__()
+        self.obs_shape = tuple(obs_shape)
+        self.is_image = len(obs_shape) == 3
+        if len(obs_shape) not in (1, 3):
+            raise DatasetError(f"observations must be vectors (D,) or images (H, W, C), got "
+                               f"shape {obs_shape}")
+        self.body = (_cnn(self.obs_shape, hidden, out_dim) if self.is_image
+                     else _mlp(obs_shape[0], hidden, out_dim))
+        self.register_buffer("obs_mean", torch.as_tensor(obs_mean, dtype=torch.float32))
+        self.register_buffer("obs_std", torch.as_tensor(obs_std, dtype=torch.float32))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        x = (obs.float() - self.obs_mean) / self.obs_std
+        if self.is_image:
+            x = x.permute(0, 3, 1, 2)
+        return self.body(x)
+
+    def reset_parameters(self, generator: torch.Generator) -> None:
+        """PyTorch's default init, drawn from an explicit generator."""
+        for module in self.modules():
+            if isinstance(module, nn.Linear | nn.Conv2d):
+                nn.init.kaiming_uniform_(module.weight, a=math.sqrt(5), generator=generator)
+                fan_in = module.weight[0].numel()
+                bound = 1 / math.sqrt(fan_in)
+                nn.init.uniform_(module.bias, -bound, bound, generator=generator)
+
+
+def _normalisation(obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    if obs.ndim == 4:  # images: one scale for every pixel
+        scale = 255.0 if obs.dtype == np.uint8 else max(float(np.abs(obs).max()), 1e-6)
+        return np.full(obs.shape[1:], scale / 2), np.full(obs.shape[1:], scale / 2)
+    mean = obs.mean(axis=0)
+    std = obs.std(axis=0)
+    return mean, np.where(std > 1e-6, std, 1.0)
+
+
+# --- the learned function --------------------------------------------------------------------
+
+@dataclass
+class Eigenfunction:
+    """The learned functions and how to read f, the second eigenfunction, from them."""
+
+    net: EigenNet
+    config: EigenConfig
+    fixed_constant: bool
+    """True when f_1 = 1 is fixed and the net learns f_2..f_d only (gdo)."""
+    ritz: np.ndarray | None = None
+    """(d_learned, d_learned) rotation sorting the learned functions by Rayleigh quotient."""
+    sign: float = 1.0
+    """Orientation chosen for f (the sign of an eigenfunction is arbitrary)."""
+    eigenvalues: np.ndarray | None = None
+    """Estimates of lambda_1..lambda_d of I - P where the objective gives them (allo)."""
+
+    @property
+    def obs_shape(self) -> tuple[int, ...]:
+        return self.net.obs_shape
+
+    def learned(self, obs: np.ndarray, batch_size: int = 8192) -> np.ndarray:
+        """All learned functions on a batch of observations, (N, d_learned)."""
+        obs = np.asarray(obs)
+        if obs.shape[1:] != self.obs_shape:
+            raise DatasetError(f"observations have shape {obs.shape[1:]}, but f was trained on "
+                               f"{self.obs_shape}")
+        outs = []
+        with torch.no_grad():
+            for start in range(0, obs.shape[0], batch_size):
+                chunk = torch.as_tensor(obs[start:start + batch_size])
+                outs.append(self.net(chunk).numpy().astype(np.float64))
+        values = np.concatenate(outs) if outs else np.zeros((0, self.net_out_dim))
+        return values @ self.ritz if self.ritz is not None else values
+
+    @property
+    def net_out_dim(self) -> int:
+        return self.config.d - 1 if self.fixed_constant else self.config.d
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """f(obs), (N,): the second eigenfunction, oriented by `sign`."""
+        column = 0 if self.fixed_constant else 1
+        return self.sign * self.learned(obs)[:, column]
+
+    def flipped(self) -> Eigenfunction:
+        """The same eigenfunction with the opposite sign."""
+        return Eigenfunction(self.net, self.config, self.fixed_constant, self.ritz, -self.sign,
+                             self.eigenvalues)
+
+    def save(self, directory: str | Path) -> None:
+        """Write `eigenfunction.safetensors` and `eigenfunction.json` to `directory`."""
+        directory = Path(directory)
+        tensors = dict(self.net.state_dict())
+        if self.ritz is not None:
+            tensors["ritz"] = torch.as_tensor(self.ritz)
+        save_tensors(directory / "eigenfunction.safetensors", tensors)
+        atomic_write_json(directory / "eigenfunction.json", {
+            "format": FORMAT, "version": covering.__version__, "config": to_dict(self.config),
+            "obs_shape": list(self.obs_shape), "fixed_constant": self.fixed_constant,
+            "sign": self.sign,
+            "eigenvalues": None if self.eigenvalues is None else self.eigenvalues.tolist(),
+        })
+
+    @classmethod
+    def load(cls, directory: str | Path) -> Eigenfunction:
+        directory = Path(directory)
+        meta = read_json(directory / "eigenfunction.json")
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            raise CheckpointError(f"{directory} does not hold an eigenfunction saved by covering "
+                                  f"(format {FORMAT}); save it with Eigenfunction.save")
+        tensors = load_tensors(directory / "eigenfunction.safetensors")
+        try:
+            config = from_dict(EigenConfig, meta["config"])
+            obs_shape = tuple(meta["obs_shape"])
+            fixed = bool(meta["fixed_constant"])
+            out_dim = config.d - 1 if fixed else config.d
+            mean, std = tensors["obs_mean"].numpy(), tensors["obs_std"].numpy()
+            net = EigenNet(obs_shape, config.hidden, out_dim, mean, std)
+            ritz = tensors.pop("ritz").numpy() if "ritz" in tensors else None
+            net.load_state_dict(tensors, strict=True)
+        except (KeyError, TypeError, ValueError, RuntimeError) as err:
+            raise CheckpointError(f"{directory} holds an inconsistent eigenfunction ({err}): "
+                                  "the files are corrupted or from another version") from None
+        eig = meta.get("eigenvalues")
+        return cls(net, config, fixed, ritz, float(meta["sign"]),
+                   None if eig is None else np.asarray(eig))
+
+
+# --- training --------------------------------------------------------------------------------
+
+def pair_indices(continues: np.ndarray, batch_size: int, discount: float,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Rows i and j >= i of pairs (obs[i], next_obs[j]) with j - i + 1 ~ Geometric(1 - discount),
+    cut at the end of i's trajectory segment. discount = 0 gives j = i (plain transitions)."""
+    n = continues.shape[0]
+    # segment_end[i]: the last row of the segment that holds row i.
+    ends = np.flatnonzero(~continues)
+    ends = np.append(ends, n - 1) if ends.size == 0 or ends[-1] != n - 1 else ends
+    segment_end = ends[np.searchsorted(ends, np.arange(n))]
+    first = rng.integers(n, size=batch_size)
+    if discount == 0:
+        return first, first
+    offset = rng.geometric(1.0 - discount, size=batch_size) - 1
+    return first, np.minimum(first + offset, segment_end[first])
+
+
+def _geometric_to_one_step(values: np.ndarray, discount: float) -> np.ndarray:
+    """Map eigenvalues of I - M, M = sum_j (1-g) g^(j-1) P^j, back to eigenvalues of I - P."""
+    if discount == 0:
+        return values
+    m = 1.0 - values  # eigenvalue of M = (1 - g) mu / (1 - g mu)
+    mu = m / ((1.0 - discount) + discount * m)
+    return 1.0 - mu
+
+
+def rayleigh_ritz(values: np.ndarray, next_values: np.ndarray) -> np.ndarray:
+    """Rotation of learned functions that sorts them by Rayleigh quotient on the dataset.
+
+    Solves S c = lambda C c with S = 1/2 E[df df^T] and C the covariance of f: the best
+    approximations of the eigenvectors within the learned span (GDO for d > 2 learns any
+    rotation of them).
+    """
+    centred = values - values.mean(axis=0)
+    smooth = 0.5 * (values - next_values).T @ (values - next_values) / len(values)
+    cov = centred.T @ centred / len(values) + 1e-9 * np.eye(values.shape[1])
+    from scipy.linalg import eigh
+
+    _, vectors = eigh(smooth, cov)
+    return vectors
+
+
+def train_eigenfunction(data: Transitions, config: EigenConfig = EigenConfig(), *,
+                        seed: int = 0, progress: bool = False) -> tuple[Eigenfunction, dict]:
+    """Fit f on `data`. Returns the eigenfunction and a dict of training statistics."""
+    check_transitions(data)
+    rng = np.random.default_rng(seed)
+    generator = torch.Generator().manual_seed(int(rng.integers(2**62)))
+    fixed = config.objective == "gdo"
+    out_dim = config.d - 1 if fixed else config.d
+    mean, std = _normalisation(data.obs)
+    net = EigenNet(data.obs.shape[1:], config.hidden, out_dim, mean, std)
+    net.reset_parameters(generator)
+    optimiser = torch.optim.Adam(net.parameters(), lr=config.lr)
+
+    obs = torch.as_tensor(data.obs)
+    next_obs = torch.as_tensor(data.next_obs)
+    duals = torch.zeros(config.d, config.d)
+    barrier = torch.tensor(config.barrier_init)
+    batch = config.batch_size
+    started = time.perf_counter()
+    losses = []
+    bar = tqdm(range(config.train_steps), desc=f"learn f ({config.objective})", disable=not progress,
+               unit="step", leave=False)
+    for step in bar:
+        i, j = pair_indices(data.continues, batch, config.pair_discount, rng)
+        u, v = rng.integers(len(obs), size=batch), rng.integers(len(obs), size=batch)
+        out = net(torch.cat([obs[i], next_obs[j], obs[u], obs[v]]))
+        f_s, f_next, f_u, f_v = out.split(batch)
+        if config.objective == "gdo" and config.d == 2:
+            loss = laplacian.gdo_fiedler_loss(f_s[:, 0], f_next[:, 0], f_u[:, 0], f_v[:, 0],
+                                              config.eta)
+        elif config.objective == "gdo":
+            ones = torch.ones(batch, 1)
+            loss = laplacian.gdo_loss(*(torch.cat([ones, f], dim=1)
+                                        for f in (f_s, f_next, f_u, f_v)), config.eta)
+        elif config.objective == "ggdo":
+            loss = laplacian.ggdo_loss(f_s, f_next, f_u, f_v, config.eta)
+        else:
+            terms = laplacian.allo_loss(f_s, f_next, f_u, f_v, duals, barrier)
+            loss = terms.loss
+            duals, barrier = laplacian.allo_dual_step(duals, barrier, terms, config.dual_lr,
+                                                      config.barrier_lr)
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+        losses.append(float(loss.detach()))
+        if progress and step % 50 == 0:
+            bar.set_postfix(loss=f"{losses[-1]:.4f}")
+        if time.perf_counter() - started > config.max_seconds:
+            break
+    seconds = time.perf_counter() - started
+
+    eigenvalues = None
+    if config.objective == "allo":
+        eigenvalues = _geometric_to_one_step(laplacian.allo_eigenvalues(duals).numpy(),
+                                             config.pair_discount)
+    eig = Eigenfunction(net, config, fixed, eigenvalues=eigenvalues)
+    if config.objective == "gdo" and config.d > 2:
+        eig.ritz = rayleigh_ritz(eig.learned(data.obs), eig.learned(data.next_obs))
+    stats = {"seconds": seconds, "steps": len(losses), "final_loss": losses[-1],
+             "eigenvalues": None if eigenvalues is None else eigenvalues.tolist()}
+    return eig, stats

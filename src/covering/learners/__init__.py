@@ -1,0 +1,1 @@
+"""Policy learners: tabular Q-learning here; Fourier-basis Q-learning, DQN and DDPG later."""

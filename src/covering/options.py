@@ -1,0 +1,116 @@
+"""Deep covering options: Algorithm 1 of Jinnai et al. (ICLR 2020), lines 3-7.
+
+Given transitions H and a learned eigenfunction f:
+  beta' = k-th percentile of f over the states of H          (line 3)
+  termination set: f(s) < beta'; initiation set: its complement (lines 4-5)
+  the option policy maximises the pseudo-reward r_o = f(s) - f(s'), learned off-policy on H
+  (line 6): positive when f decreases, so the option heads for the termination set.
+
+The sign of f is arbitrary and the paper never says which end becomes the termination set. By
+default f is oriented so that the termination set lies away from the behaviour's start states
+(f at those starts above the median): see specs/algorithm.md, "Errata".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from covering.config import ConfigError
+from covering.types import Transitions
+
+Policy = Callable[[np.ndarray], np.ndarray]
+"""Maps a batch of observations (N, *obs_shape) to primitive actions (N,)."""
+
+
+class PolicyLearner(Protocol):
+    """Learns an option policy off-policy from a dataset and a pseudo-reward."""
+
+    def fit(self, data: Transitions, reward: np.ndarray, terminal: np.ndarray,
+            rng: np.random.Generator) -> Policy:
+        """`reward[i]` is r_o of transition i; `terminal[i]` is True when its next state lies in
+        the termination set (the option ends there: no bootstrap)."""
+        ...
+
+
+@dataclass(frozen=True)
+class Option:
+    """An option (I, pi, beta) with a deterministic termination set."""
+
+    initiation: Callable[[np.ndarray], np.ndarray]
+    """Batch of observations -> bool array, True where the option may start."""
+    termination: Callable[[np.ndarray], np.ndarray]
+    """Batch of observations -> bool array, True where the option stops."""
+    policy: Policy
+    """Batch of observations -> primitive actions."""
+    threshold: float = float("nan")
+    """beta': the option terminates where f(s) < threshold."""
+    k: float = float("nan")
+    """The percentile beta' was taken at."""
+
+
+def percentile_threshold(values: np.ndarray, k: float) -> float:
+    """beta' = the k-th percentile of f over the dataset's states (Algorithm 1, line 3)."""
+    if not 0 <= k <= 100:
+        raise ConfigError(f"percentile k must be in [0, 100], got {k}")
+    values = np.asarray(values, dtype=np.float64)
+    if values.size == 0:
+        raise ValueError("no values of f to take a percentile of: the dataset is empty")
+    if not np.isfinite(values).all():
+        raise ValueError("f holds NaN or infinite values on the dataset: relearn f")
+    return float(np.percentile(values, k))
+
+
+def pseudo_reward(f_s: np.ndarray, f_next: np.ndarray) -> np.ndarray:
+    """r_o = f(s) - f(s') (Algorithm 1, line 6)."""
+    return np.asarray(f_s, dtype=np.float64) - np.asarray(f_next, dtype=np.float64)
+
+
+def segment_starts(data: Transitions) -> np.ndarray:
+    """Rows that begin a trajectory segment: the behaviour's start states."""
+    first = np.ones(data.continues.shape[0], dtype=bool)
+    first[1:] = ~data.continues[:-1]
+    return np.flatnonzero(first)
+
+
+def needs_flip(f_values: np.ndarray, f_at_starts: np.ndarray) -> bool:
+    """True when the start states lie below the median of f, i.e. where the termination set
+    (f < beta') would be: flip f so that the option leads away from the starts."""
+    return float(np.mean(f_at_starts)) < float(np.median(f_values))
+
+
+def build_option(transitions: Transitions, eigenfunction, k: float,
+                 policy_learner: PolicyLearner, *, orient: bool = True,
+                 start_obs: np.ndarray | None = None,
+                 rng: np.random.Generator | None = None) -> tuple[Option, object]:
+    """Algorithm 1, lines 3-7. Returns the option and the (possibly flipped) eigenfunction.
+
+    `eigenfunction` maps observations to f values and has `flipped()` (see
+    `covering.eigenfunction.Eigenfunction`). `start_obs` are the behaviour's start states used
+    to orient f; by default the first state of every trajectory segment of `transitions`.
+    """
+    rng = rng if rng is not None else np.random.default_rng(0)
+    f_s = eigenfunction(transitions.obs)
+    if orient:
+        starts = start_obs if start_obs is not None else transitions.obs[segment_starts(transitions)]
+        if needs_flip(f_s, eigenfunction(starts)):
+            eigenfunction = eigenfunction.flipped()
+            f_s = -f_s
+    f_next = eigenfunction(transitions.next_obs)
+    threshold = percentile_threshold(f_s, k)
+    reward = pseudo_reward(f_s, f_next)
+    terminal = f_next < threshold
+    policy = policy_learner.fit(transitions, reward, terminal, rng)
+    f = eigenfunction
+
+    def terminates(obs: np.ndarray) -> np.ndarray:
+        return f(obs) < threshold
+
+    def initiates(obs: np.ndarray) -> np.ndarray:
+        return ~terminates(obs)
+
+    return Option(initiates, terminates, policy, threshold, float(k)), eigenfunction
+
