@@ -71,6 +71,9 @@ def sample_grid_transitions(grid: GridMap, n_transitions: int, walk_length: int,
                             options: tuple[TabularOptionLike, ...] = ()) -> Transitions:
     """Walks of `walk_length` steps from uniform (or the map's start) cells, enough walks to
     make `n_transitions` (the last walk is cut)."""
+    if n_transitions < 1 or walk_length < 1:
+        raise ValueError(f"need at least one transition and one step per walk, got "
+                         f"{n_transitions} transitions of walks of {walk_length}")
     n_walks = -(-n_transitions // walk_length)
     if start == "uniform":
         starts = rng.integers(grid.n_states, size=n_walks)

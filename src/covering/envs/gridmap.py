@@ -107,22 +107,23 @@ def bundled_maps() -> list[str]:
 def load_map(name_or_path: str | Path, *, on_disconnected: str = "error") -> GridMap:
     """Load a bundled map by name (e.g. 'fourroom', 'GridRoom-16') or a map file by path."""
     path = Path(name_or_path)
-    looks_like_path = path.suffix == ".txt" or len(path.parts) > 1
-    if looks_like_path and not path.is_file():
-        raise MapError(f"map file {str(path)!r} does not exist: check the path")
+    name = str(name_or_path).removesuffix(".txt")
+    bundled = resources.files("covering.envs") / "maps" / f"{name}.txt"
+    plain_name = len(path.parts) == 1
+    # A bare name means a bundled map, so a stray local file cannot shadow it.
+    if plain_name and bundled.is_file() and not (path.suffix == ".txt" and path.is_file()):
+        return parse_map(bundled.read_text(), name=name, on_disconnected=on_disconnected)
     if path.is_file():
         try:
             text = path.read_text()
         except (OSError, UnicodeDecodeError) as err:
             raise MapError(f"cannot read map file {str(path)!r}: {err}") from None
         return parse_map(text, name=path.stem, on_disconnected=on_disconnected)
-    name = str(name_or_path).removesuffix(".txt")
-    bundled = resources.files("covering.envs") / "maps" / f"{name}.txt"
-    if not bundled.is_file():
-        raise MapError(
-            f"no map named {name!r}: give a path to a map file or one of {', '.join(bundled_maps())}"
-        )
-    return parse_map(bundled.read_text(), name=name, on_disconnected=on_disconnected)
+    if not plain_name or path.suffix == ".txt":
+        raise MapError(f"map file {str(path)!r} does not exist: check the path")
+    raise MapError(
+        f"no map named {name!r}: give a path to a map file or one of {', '.join(bundled_maps())}"
+    )
 
 
 def parse_map(text: str, *, name: str = "map", on_disconnected: str = "error") -> GridMap:
