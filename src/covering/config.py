@@ -44,7 +44,7 @@ class EigenConfig:
     train_steps: int = arg(2000, "gradient steps of training")
     pair_discount: float = arg(0.9, "pairs (s_t, s_t+j) with j ~ Geometric(1 - discount); "
                                     "0 uses consecutive transitions only")
-    barrier_init: float = arg(2.0, "ALLO: initial barrier coefficient b (> 2)")
+    barrier_init: float = arg(2.0, "ALLO: initial barrier coefficient b")
     barrier_lr: float = arg(1.0, "ALLO: barrier growth rate")
     dual_lr: float = arg(0.01, "ALLO: dual-variable ascent rate")
     max_seconds: float = arg(math.inf, "stop training after this many seconds")
@@ -62,6 +62,9 @@ class EigenConfig:
         _require(self.train_steps > 0, f"train_steps must be positive, got {self.train_steps}")
         _require(0 <= self.pair_discount < 1,
                  f"pair_discount must be in [0, 1), got {self.pair_discount}")
+        _require(self.barrier_init > 0, f"barrier_init must be positive, got {self.barrier_init}")
+        _require(self.barrier_lr >= 0 and self.dual_lr >= 0,
+                 f"barrier_lr and dual_lr must be >= 0, got {self.barrier_lr}, {self.dual_lr}")
         _require(self.max_seconds > 0, f"max_seconds must be positive, got {self.max_seconds}")
 
 

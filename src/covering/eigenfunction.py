@@ -196,12 +196,15 @@ class Eigenfunction:
             net = EigenNet(obs_shape, config.hidden, out_dim, mean, std)
             ritz = tensors.pop("ritz").numpy() if "ritz" in tensors else None
             net.load_state_dict(tensors, strict=True)
+            sign = float(meta["sign"])
+            if sign not in (1.0, -1.0):
+                raise ValueError(f"sign must be 1 or -1, got {sign}")
+            eig = meta.get("eigenvalues")
+            eigenvalues = None if eig is None else np.asarray(eig, dtype=np.float64)
         except (KeyError, TypeError, ValueError, RuntimeError) as err:
             raise CheckpointError(f"{directory} holds an inconsistent eigenfunction ({err}): "
                                   "the files are corrupted or from another version") from None
-        eig = meta.get("eigenvalues")
-        return cls(net, config, fixed, ritz, float(meta["sign"]),
-                   None if eig is None else np.asarray(eig))
+        return cls(net, config, fixed, ritz, sign, eigenvalues)
 
 
 # --- training --------------------------------------------------------------------------------

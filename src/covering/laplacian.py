@@ -63,6 +63,13 @@ def gdo_loss(f_s: Tensor, f_next: Tensor, f_u: Tensor, f_v: Tensor, eta: float) 
     return smoothness(f_s, f_next) + eta * repulsion(f_u, f_v)
 
 
+def _check_single(g_s: Tensor, g_next: Tensor, g_u: Tensor, g_v: Tensor) -> None:
+    if g_s.ndim != 1 or g_s.shape != g_next.shape or g_u.ndim != 1 or g_u.shape != g_v.shape:
+        raise ValueError(f"g_s, g_next and g_u, g_v must be pairs of (batch,) vectors, got "
+                         f"{tuple(g_s.shape)}, {tuple(g_next.shape)}, {tuple(g_u.shape)}, "
+                         f"{tuple(g_v.shape)}")
+
+
 def gdo_fiedler_loss(g_s: Tensor, g_next: Tensor, g_u: Tensor, g_v: Tensor,
                      eta: float) -> Tensor:
     """The paper's Eq. 5 corrected: Eq. 3 with d = 2 and f_1 = 1, f_2 = g. Inputs are (B,).
@@ -70,6 +77,7 @@ def gdo_fiedler_loss(g_s: Tensor, g_next: Tensor, g_u: Tensor, g_v: Tensor,
     1/2 E[(g(s) - g(s'))^2] + eta E[(g(u)^2 - 1)(g(v)^2 - 1) + 2 g(u) g(v)].
     The cross term 2 g(u) g(v) estimates 2 (E g)^2 and enforces E g = 0.
     """
+    _check_single(g_s, g_next, g_u, g_v)
     rep = (g_u.pow(2) - 1) * (g_v.pow(2) - 1) + 2 * g_u * g_v
     return 0.5 * (g_s - g_next).pow(2).mean() + eta * rep.mean()
 
@@ -82,6 +90,7 @@ def gdo_printed_eq5_loss(g_s: Tensor, g_next: Tensor, g_u: Tensor, g_v: Tensor,
     (m - 1)^2 + m^2 with m = E g^2, minimised by m = 1/2, and the smoothness term is zero for a
     constant: so a constant g = 1/sqrt(2) is a global minimiser.
     """
+    _check_single(g_s, g_next, g_u, g_v)
     rep = (g_u.pow(2) - 1) * (g_v.pow(2) - 1) + g_u.pow(2) * g_v.pow(2)
     return 0.5 * (g_s - g_next).pow(2).mean() + eta * rep.mean()
 
@@ -118,6 +127,8 @@ def allo_loss(f_s: Tensor, f_next: Tensor, f_u: Tensor, f_v: Tensor, duals: Tens
     """
     _check_pairs(f_s, f_next, f_u, f_v)
     d = f_s.shape[1]
+    if duals.shape != (d, d):
+        raise ValueError(f"duals must be a ({d}, {d}) matrix, got {tuple(duals.shape)}")
     eye = torch.eye(d, dtype=f_s.dtype, device=f_s.device)
     inner_u = f_u.T @ f_u.detach() / f_u.shape[0]
     inner_v = f_v.T @ f_v.detach() / f_v.shape[0]
