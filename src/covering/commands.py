@@ -73,7 +73,7 @@ def run_eigen(grid: GridMap, *, eigen: EigenConfig = EigenConfig(),
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
         writer.writerow(["row", "col", "f"])
-        for (row, col), value in zip(grid.cells, values):
+        for (row, col), value in zip(grid.cells, values, strict=True):
             writer.writerow([int(row), int(col), repr(float(value))])
         atomic_write_text(out / "eigenfunction.csv", buffer.getvalue())
         atomic_write_json(out / "config.json", {

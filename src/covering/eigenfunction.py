@@ -270,8 +270,8 @@ def train_eigenfunction(data: Transitions, config: EigenConfig = EigenConfig(), 
     batch = config.batch_size
     started = time.perf_counter()
     losses = []
-    bar = tqdm(range(config.train_steps), desc=f"learn f ({config.objective})", disable=not progress,
-               unit="step", leave=False)
+    bar = tqdm(range(config.train_steps), desc=f"learn f ({config.objective})",
+               disable=not progress, unit="step", leave=False)
     for step in bar:
         i, j = pair_indices(data.continues, batch, config.pair_discount, rng)
         u, v = rng.integers(len(obs), size=batch), rng.integers(len(obs), size=batch)

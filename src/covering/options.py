@@ -95,7 +95,9 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     rng = rng if rng is not None else np.random.default_rng(0)
     f_s = eigenfunction(transitions.obs)
     if orient:
-        starts = start_obs if start_obs is not None else transitions.obs[segment_starts(transitions)]
+        if start_obs is None:
+            start_obs = transitions.obs[segment_starts(transitions)]
+        starts = start_obs
         if needs_flip(f_s, eigenfunction(starts)):
             eigenfunction = eigenfunction.flipped()
             f_s = -f_s

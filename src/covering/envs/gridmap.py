@@ -185,7 +185,7 @@ def parse_map(text: str, *, name: str = "map", on_disconnected: str = "error") -
         next_cell[:, a] = np.where(target >= 0, target, np.arange(rows.size))
 
     def marked(mask: np.ndarray) -> tuple[int, ...]:
-        return tuple(int(index[r, c]) for r, c in zip(*np.nonzero(mask & ~walls)))
+        return tuple(int(index[r, c]) for r, c in zip(*np.nonzero(mask & ~walls), strict=True))
 
     starts = marked(starts_mask) or (0,)
     return GridMap(name=name, walls=walls, cells=cells, next_cell=next_cell, starts=starts,
