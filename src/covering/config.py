@@ -36,13 +36,16 @@ class EigenConfig:
                          choices=OBJECTIVES)
     d: int = arg(2, "number of eigenfunctions learned, the constant one included (gdo with "
                     "d = 2 is the paper's Eq. 5)")
-    eta: float = arg(0.05, "repulsion weight of gdo/ggdo (the paper's Lagrange multiplier); "
-                           "eta = 1 lets the repulsive term drown the tiny grid eigenvalues")
-    hidden: tuple[int, ...] = arg((256, 256), "hidden layer widths of the MLP")
-    lr: float = arg(1e-3, "Adam learning rate")
-    batch_size: int = arg(1024, "transitions (and repulsive states) per minibatch")
-    train_steps: int = arg(2000, "gradient steps of training")
-    pair_discount: float = arg(0.9, "pairs (s_t, s_t+j) with j ~ Geometric(1 - discount); "
+    eta: float = arg(2.0, "repulsion weight of gdo/ggdo (the paper's Lagrange multiplier), "
+                          "relative to the Rayleigh quotient of f unless eta_scale is fixed")
+    eta_scale: str = arg("rayleigh", "rayleigh: eta (and ALLO's barrier) times a running "
+                                     "estimate of f's Rayleigh quotient; fixed: as given (the "
+                                     "paper: fixed eta = 1)", choices=("rayleigh", "fixed"))
+    hidden: tuple[int, ...] = arg((128, 128), "hidden layer widths of the MLP")
+    lr: float = arg(2e-3, "Adam learning rate")
+    batch_size: int = arg(512, "transitions (and repulsive states) per minibatch")
+    train_steps: int = arg(3000, "gradient steps of training")
+    pair_discount: float = arg(0.99, "pairs (s_t, s_t+j) with j ~ Geometric(1 - discount); "
                                     "0 uses consecutive transitions only")
     barrier_init: float = arg(2.0, "ALLO: initial barrier coefficient b")
     barrier_lr: float = arg(1.0, "ALLO: barrier growth rate")
@@ -55,6 +58,8 @@ class EigenConfig:
         _require(self.d >= 2, f"d must be at least 2 (the constant and f), got {self.d}")
         _require(self.eta > 0 and math.isfinite(self.eta),
                  f"eta must be a positive number, got {self.eta}")
+        _require(self.eta_scale in ("rayleigh", "fixed"),
+                 f"eta_scale must be rayleigh or fixed, got {self.eta_scale!r}")
         _require(len(self.hidden) >= 1 and all(h > 0 for h in self.hidden),
                  f"hidden must list positive layer widths, got {self.hidden}")
         _require(self.lr > 0, f"lr must be positive, got {self.lr}")

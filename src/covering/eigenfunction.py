@@ -267,6 +267,7 @@ def train_eigenfunction(data: Transitions, config: EigenConfig = EigenConfig(), 
     next_obs = torch.as_tensor(data.next_obs)
     duals = torch.zeros(config.d, config.d)
     barrier = torch.tensor(config.barrier_init)
+    scale = None  # running Rayleigh quotient of f (eta_scale="rayleigh")
     batch = config.batch_size
     started = time.perf_counter()
     losses = []
@@ -277,17 +278,21 @@ def train_eigenfunction(data: Transitions, config: EigenConfig = EigenConfig(), 
         u, v = rng.integers(len(obs), size=batch), rng.integers(len(obs), size=batch)
         out = net(torch.cat([obs[i], next_obs[j], obs[u], obs[v]]))
         f_s, f_next, f_u, f_v = out.split(batch)
+        if config.eta_scale == "rayleigh":
+            now = laplacian.rayleigh_scale(f_s, f_next, f_u)
+            scale = now if scale is None else 0.95 * scale + 0.05 * now
+        eta = config.eta * (scale if scale is not None else 1.0)
         if config.objective == "gdo" and config.d == 2:
-            loss = laplacian.gdo_fiedler_loss(f_s[:, 0], f_next[:, 0], f_u[:, 0], f_v[:, 0],
-                                              config.eta)
+            loss = laplacian.gdo_fiedler_loss(f_s[:, 0], f_next[:, 0], f_u[:, 0], f_v[:, 0], eta)
         elif config.objective == "gdo":
             ones = torch.ones(batch, 1)
             loss = laplacian.gdo_loss(*(torch.cat([ones, f], dim=1)
-                                        for f in (f_s, f_next, f_u, f_v)), config.eta)
+                                        for f in (f_s, f_next, f_u, f_v)), eta)
         elif config.objective == "ggdo":
-            loss = laplacian.ggdo_loss(f_s, f_next, f_u, f_v, config.eta)
+            loss = laplacian.ggdo_loss(f_s, f_next, f_u, f_v, eta)
         else:
-            terms = laplacian.allo_loss(f_s, f_next, f_u, f_v, duals, barrier)
+            terms = laplacian.allo_loss(f_s, f_next, f_u, f_v, duals,
+                                        barrier * (scale if scale is not None else 1.0))
             loss = terms.loss
             duals, barrier = laplacian.allo_dual_step(duals, barrier, terms, config.dual_lr,
                                                       config.barrier_lr)

@@ -95,6 +95,20 @@ def gdo_printed_eq5_loss(g_s: Tensor, g_next: Tensor, g_u: Tensor, g_v: Tensor,
     return 0.5 * (g_s - g_next).pow(2).mean() + eta * rep.mean()
 
 
+def rayleigh_scale(f_s: Tensor, f_next: Tensor, f_u: Tensor) -> Tensor:
+    """sum_k 1/2 E[(f_k(s) - f_k(s'))^2] / sum_k Var_rho(f_k), detached: the Rayleigh quotient
+    of the current functions, i.e. the scale of the eigenvalues they are converging to.
+
+    The penalty form of Eq. 3 has the minimiser f = c v with c^2 = 1 - lambda / (2 eta), so it
+    collapses to f = 0 when eta < lambda / 2, while a large eta drowns the smoothness signal
+    (specs/algorithm.md measured eta = 1 stalling on grids). Multiplying eta by this scale keeps
+    the two terms matched whatever the spectrum: the trainer's `eta_scale="rayleigh"`.
+    """
+    smooth = 0.5 * (f_s - f_next).pow(2).mean(dim=0).sum()
+    spread = f_u.var(dim=0).sum().clamp(min=1e-12)
+    return (smooth / spread).detach()
+
+
 def ggdo_weights(d: int, dtype=torch.float32) -> tuple[Tensor, Tensor]:
     """GGDO weights: c_k = d - k + 1 (k = 1..d) and the matrix min(c_j, c_k)."""
     c = torch.arange(d, 0, -1, dtype=dtype)
