@@ -56,7 +56,7 @@ def make_parser() -> argparse.ArgumentParser:
     cover.add_argument("--method", default="none", choices=("none", "covering", "dco"),
                        help="none, exact tabular covering options, or deep covering options")
     cover.add_argument("--options", type=int, default=0, help="number of options")
-    cover.add_argument("--walks", type=int, default=200, help="Monte Carlo walks")
+    cover.add_argument("--walks", type=int, default=1000, help="Monte Carlo walks (default: 1000)")
     cover.add_argument("--max-steps", type=int, default=60_000,
                        help="step cap per walk; walks that hit it are reported as censored")
     add_config_args(cover, DiscoveryConfig, title="discovery", defaults={"start": "uniform"})

@@ -113,7 +113,7 @@ def run_coverage(grid: GridMap, *, n_options: int = 1, steps: int = 100, seeds: 
 
 
 def run_cover_time(grid: GridMap, *, method: str = "none", n_options: int = 0,
-                   walks: int = 200, max_steps: int = 60_000, seed: int = 0,
+                   walks: int = 1000, max_steps: int = 60_000, seed: int = 0,
                    eigen: EigenConfig = EigenConfig(), option: OptionConfig = OptionConfig(),
                    discovery: DiscoveryConfig = DiscoveryConfig(start="uniform"),
                    progress: bool = False) -> dict:
