@@ -92,6 +92,8 @@ def run_coverage(grid: GridMap, *, n_options: int = 1, steps: int = 100, seeds: 
         raise ValueError(f"--options must be at least 1, got {n_options}")
     if steps < 1 or walks < 2:
         raise ValueError("--steps must be positive and --walks at least 2")
+    if seeds < 1:
+        raise ValueError(f"--seeds must be at least 1, got {seeds}")
     without, with_options = [], []
     for s in range(seed, seed + seeds):
         found = discover_grid_options(grid, n_options, eigen=eigen, option=option,
@@ -119,10 +121,15 @@ def run_cover_time(grid: GridMap, *, method: str = "none", n_options: int = 0,
                    progress: bool = False) -> dict:
     """Cover time of a random walk over primitives plus the options a method finds."""
     if method == "none":
+        if n_options:
+            raise ValueError(f"--method none takes no options, got --options {n_options}: "
+                             "drop --options or choose covering or dco")
         options = ()
     elif method == "covering":
         options = covering_options(grid, n_options).options
     elif method == "dco":
+        if n_options < 1:
+            raise ValueError(f"--method dco needs --options of at least 1, got {n_options}")
         found = discover_grid_options(grid, n_options, eigen=eigen, option=option,
                                       discovery=discovery, seed=seed, progress=progress)
         options = tuple(d.option for d in found)

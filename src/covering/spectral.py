@@ -325,7 +325,8 @@ def covering_options(grid: GridMap, n_options: int) -> CoveringOptions:
     """`n_options` point options from n_options / 2 covering edges of the map's graph, each way."""
     if int(n_options) < 0 or int(n_options) % 2:
         raise ValueError(f"n_options must be even and >= 0 (each covering edge gives one point "
-                         f"option each way), got {n_options}: ask for {2 * ((n_options + 1) // 2)}")
+                         f"option each way), got {n_options}: ask for "
+                         f"{max(0, 2 * ((int(n_options) + 1) // 2))}")
     result = covering_edges(grid.adjacency(), int(n_options) // 2)
     options = tuple(point_option(grid, a, b) for i, j in result.edges for a, b in ((i, j), (j, i)))
     return CoveringOptions(options=options, edges=result.edges, lambda2=result.lambda2)

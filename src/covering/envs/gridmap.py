@@ -119,6 +119,8 @@ def load_map(name_or_path: str | Path, *, on_disconnected: str = "error") -> Gri
         except (OSError, UnicodeDecodeError) as err:
             raise MapError(f"cannot read map file {str(path)!r}: {err}") from None
         return parse_map(text, name=path.stem, on_disconnected=on_disconnected)
+    if path.is_dir():
+        raise MapError(f"{str(path)!r} is a directory: give the path of a map file")
     if not plain_name or path.suffix == ".txt":
         raise MapError(f"map file {str(path)!r} does not exist: check the path")
     raise MapError(

@@ -1,0 +1,28 @@
+"""The issue's acceptance numbers, with default settings (slow: `pytest -m slow`)."""
+
+import pytest
+
+from covering.commands import run_cover_time, run_coverage, run_eigen
+from covering.envs import load_map
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("name", ["GridRoom-16", "GridMaze-19"])
+def test_default_objective_reaches_099_within_60_s(name):
+    result = run_eigen(load_map(name), seed=0)
+    assert result["cosine"] >= 0.99
+    assert result["seconds"] < 60
+
+
+def test_exact_covering_options_lower_fourroom_cover_time_by_15_percent():
+    grid = load_map("fourroom")
+    none = run_cover_time(grid, method="none", seed=0)
+    covering = run_cover_time(grid, method="covering", n_options=8, seed=0)
+    assert covering["cover_time_mean"] <= 0.85 * none["cover_time_mean"]
+
+
+@pytest.mark.parametrize("name, steps", [("fourroom", 100), ("GridRoom-16", 300)])
+def test_first_option_raises_coverage_by_005(name, steps):
+    result = run_coverage(load_map(name), n_options=1, steps=steps, seeds=5)
+    assert result["coverage_with"] >= result["coverage_without"] + 0.05
