@@ -16,13 +16,10 @@ is measured with the first m of them for each m.
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
-import platform
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
+
+from common import DEFAULT_WORKERS, run_jobs, write_results
 
 MAPS = ("fourroom", "GridRoom-16")
 OPTION_COUNTS = (1, 2, 4, 8)
@@ -95,7 +92,7 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, default=2, help="dco discovery seeds for k = 30")
     parser.add_argument("--walks", type=int, default=1000)
     parser.add_argument("--max-steps", type=int, default=60_000)
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
     parser.add_argument("--out", help="write the rows and the table as JSON here")
     args = parser.parse_args()
 
@@ -110,10 +107,9 @@ def main() -> int:
             counts = OPTION_COUNTS if k == 30 else (1, 2, 4)
             for seed in range(args.seeds if k == 30 else 1):
                 jobs.append((m, k, seed, counts, args.walks, args.max_steps))
-    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        for result in pool.map(measure, *zip(*jobs, strict=True)):
-            rows += result
-            print(table(result).splitlines()[-1], flush=True)
+    for result in run_jobs(measure, jobs, args.workers):
+        rows += result
+        print("\n".join(table(result).splitlines()[2:]), flush=True)
     rows.sort(key=lambda r: (r["map"], r["method"] != "none", r["method"], r["k"] or 0,
                              r["seed"], r["options"]))
     text = table(rows)
@@ -121,13 +117,7 @@ def main() -> int:
     print(text)
     print(f"\n{wall:.0f} s wall with {args.workers} workers")
     if args.out:
-        from covering.io import atomic_write_json
-
-        atomic_write_json(args.out, {
-            "command": " ".join(["python", *sys.argv]), "date": datetime.date.today().isoformat(),
-            "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                        "python": platform.python_version()},
-            "wall_seconds": wall, "table": text, "rows": rows})
+        write_results(args.out, workers=args.workers, wall_seconds=wall, table=text, rows=rows)
     return 0
 
 

@@ -12,15 +12,11 @@ Runs go to worker processes with one thread each, so two workers use two cores s
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
-import platform
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 
 import numpy as np
+from common import DEFAULT_WORKERS, run_jobs, write_results
 from tqdm import tqdm
 
 MAPS = ("GridRoom-16", "GridMaze-19", "GridMaze-26", "GridRoom-32", "GridRoom-64", "fourroom")
@@ -65,7 +61,7 @@ def main() -> int:
     parser.add_argument("--maps", nargs="+", default=None)
     parser.add_argument("--objectives", nargs="+", default=list(OBJECTIVES))
     parser.add_argument("--seeds", type=int, default=None, help="seeds 0..N-1 (default 5)")
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
     parser.add_argument("--out", help="write every run and the table as JSON here")
     args = parser.parse_args()
     maps = args.maps or (QUICK_MAPS if args.quick else MAPS)
@@ -74,28 +70,19 @@ def main() -> int:
 
     started = time.perf_counter()
     records = []
-    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        futures = {pool.submit(one_run, *job): job for job in jobs}
-        bar = tqdm(as_completed(futures), total=len(jobs), unit="run", desc="eigen benchmark")
-        for future in bar:
-            record = future.result()
-            records.append(record)
-            bar.write(f"{record['map']:<12} {record['objective']:<5} seed {record['seed']}: "
-                      f"|cos| {record['cosine']:.4f} in {record['seconds']:.1f} s")
+    bar = tqdm(run_jobs(one_run, jobs, args.workers), total=len(jobs), unit="run",
+               desc="eigen benchmark")
+    for record in bar:
+        records.append(record)
+        bar.write(f"{record['map']:<12} {record['objective']:<5} seed {record['seed']}: "
+                  f"|cos| {record['cosine']:.4f} in {record['seconds']:.1f} s")
     wall = time.perf_counter() - started
     text = table(records, maps, args.objectives)
     print(text)
     print(f"\n{len(jobs)} runs in {wall:.0f} s wall with {args.workers} workers")
     if args.out:
-        from covering.io import atomic_write_json
-
-        atomic_write_json(args.out, {
-            "command": " ".join(["python", *sys.argv]), "date": datetime.date.today().isoformat(),
-            "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                        "python": platform.python_version()},
-            "workers": args.workers, "wall_seconds": wall, "table": text,
-            "runs": sorted(records, key=lambda r: (r["map"], r["objective"], r["seed"])),
-        })
+        write_results(args.out, workers=args.workers, wall_seconds=wall, table=text,
+                      runs=sorted(records, key=lambda r: (r["map"], r["objective"], r["seed"])))
     return 0
 
 

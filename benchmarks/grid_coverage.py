@@ -11,13 +11,10 @@ for both orientations side by side.
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
-import platform
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
+
+from common import DEFAULT_WORKERS, run_jobs, write_results
 
 SETTINGS = (("fourroom", 100), ("GridRoom-16", 300))
 
@@ -52,26 +49,20 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--options", type=int, default=1)
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
     parser.add_argument("--out")
     args = parser.parse_args()
     jobs = [(m, steps, orient, args.seeds, args.options) for m, steps in SETTINGS
             for orient in (True, False)]
     started = time.perf_counter()
-    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        rows = list(pool.map(one, *zip(*jobs, strict=True)))
+    rows = sorted(run_jobs(one, jobs, args.workers),
+                  key=lambda r: (r["map"] != "fourroom", not r["orient"]))
     wall = time.perf_counter() - started
     text = table(rows)
     print(text)
     print(f"\n{wall:.0f} s wall with {args.workers} workers")
     if args.out:
-        from covering.io import atomic_write_json
-
-        atomic_write_json(args.out, {
-            "command": " ".join(["python", *sys.argv]), "date": datetime.date.today().isoformat(),
-            "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                        "python": platform.python_version()},
-            "wall_seconds": wall, "table": text, "rows": rows})
+        write_results(args.out, workers=args.workers, wall_seconds=wall, table=text, rows=rows)
     return 0
 
 

@@ -9,7 +9,6 @@ import re
 
 import numpy as np
 import pytest
-import torch
 
 from covering.cli import main
 from covering.config import DiscoveryConfig, EigenConfig, GridSampleConfig, OptionConfig
@@ -21,14 +20,6 @@ TINY_EIGEN = ["--train-steps", "50", "--hidden", "16", "16", "--batch-size", "64
 TINY = TINY_EIGEN + ["--transitions", "2000"]
 TINY_DISCOVERY = ["--trajectories", "2", "--trajectory-length", "100"]
 USER_MAP = "-----\n-X-X-\n--a--\n"
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
 
 
 def run(capsys, *argv):

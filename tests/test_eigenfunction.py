@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-import torch
 
 from covering.config import ConfigError, EigenConfig
 from covering.eigenfunction import (
@@ -25,14 +24,6 @@ from covering.io import CheckpointError
 from covering.sampling import sample_grid_transitions
 from covering.spectral import eigenpairs, eigenspace_cosine, fiedler_of_map, random_walk_matrix
 from covering.types import Transitions
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,6 @@ can be checked exactly; then deep covering options discovered for real on small 
 
 import numpy as np
 import pytest
-import torch
 from scipy import stats
 
 from covering.config import ConfigError, DiscoveryConfig, EigenConfig, OptionConfig
@@ -35,14 +34,6 @@ from covering.types import Transitions
 UP, RIGHT, DOWN, LEFT = 0, 1, 2, 3
 TINY_EIGEN = EigenConfig(hidden=(32, 32), train_steps=200, batch_size=128)
 TINY_DISCOVERY = DiscoveryConfig(trajectories=10, trajectory_length=200, start="fixed")
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
 
 
 # --- percentile_threshold ----------------------------------------------------------------------
