@@ -11,9 +11,26 @@ __all__ = ["GridMap", "MapError", "bundled_maps", "load_map", "parse_map", "regi
 
 
 def register_envs() -> None:
-    """Register `covering/Grid-v0` (idempotent)."""
+    """Register `covering/Grid-v0` and the Pinball ids (idempotent)."""
     if "covering/Grid-v0" not in registry:
         register(id="covering/Grid-v0", entry_point="covering.envs.grid:GridEnv")
+    # Pinball (covering.envs.pinball): the paper's domain, then one id per bundled .cfg file,
+    # spelt out here so that `import covering` does not import numba.
+    pinball_ids = {
+        "covering/Pinball-v0": "pinball_medium_gp1",
+        "covering/PinballMediumGp1-v0": "pinball_medium_gp1",
+        "covering/PinballMedium-v0": "pinball_medium",
+        "covering/PinballSimpleSingle-v0": "pinball_simple_single",
+        "covering/PinballHardSingle-v0": "pinball_hard_single",
+        "covering/PinballBox-v0": "pinball_box",
+        "covering/PinballEmpty-v0": "pinball_empty",
+    }
+    for env_id, config in pinball_ids.items():
+        if env_id not in registry:
+            # 1000 steps: the paper's offline trajectories (its online episodes are 500).
+            register(id=env_id, entry_point="covering.envs.pinball.env:PinballEnv",
+                     vector_entry_point="covering.envs.pinball.vector:PinballVectorEnv",
+                     max_episode_steps=1000, kwargs={"config": config})
 
 
 register_envs()
