@@ -298,7 +298,7 @@ def test_help_lists_every_config_field_with_its_default(capsys, command, classes
 def test_help_mentions_the_main_options(capsys):
     eigen = _help(capsys, "eigen")
     assert "--eta FLOAT" in eigen and "(default: 2.0)" in eigen
-    assert "--train-steps INT gradient steps of training (default: 3000)" in eigen
+    assert "--train-steps INT gradient steps of training (default: 4000)" in eigen
     coverage = _help(capsys, "coverage")
     assert "--k FLOAT" in coverage and "(default: 30.0)" in coverage
     assert "--orient, --no-orient" in coverage

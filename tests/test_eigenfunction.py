@@ -320,7 +320,7 @@ def test_load_refuses_json_of_another_format(meta, small_eig, tmp_path):
         Eigenfunction.load(tmp_path)
 
 
-@pytest.mark.parametrize("change", [{"d": 3}, {"hidden": [8]}, {"eta": -1.0}, {"bogus": 1}])
+@pytest.mark.parametrize("change", [{"d": 5}, {"hidden": [8]}, {"eta": -1.0}, {"bogus": 1}])
 def test_load_refuses_a_config_that_does_not_match_the_weights(change, small_eig, tmp_path):
     small_eig.save(tmp_path)
     path = tmp_path / "eigenfunction.json"

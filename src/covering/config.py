@@ -34,8 +34,9 @@ class EigenConfig:
 
     objective: str = arg("gdo", "objective: gdo (the paper's, errata fixed), ggdo or allo",
                          choices=OBJECTIVES)
-    d: int = arg(2, "number of eigenfunctions learned, the constant one included (gdo with "
-                    "d = 2 is the paper's Eq. 5)")
+    d: int = arg(3, "number of eigenfunctions, the constant one included; gdo with d = 2 is "
+                    "the paper's Eq. 5, with d > 2 f is the smoothest learned direction "
+                    "(Rayleigh-Ritz), which is robust to a small gap lambda_3 - lambda_2")
     eta: float = arg(2.0, "repulsion weight of gdo/ggdo (the paper's Lagrange multiplier), "
                           "relative to the Rayleigh quotient of f unless eta_scale is fixed")
     eta_scale: str = arg("rayleigh", "rayleigh: eta (and ALLO's barrier) times a running "
@@ -44,7 +45,7 @@ class EigenConfig:
     hidden: tuple[int, ...] = arg((128, 128), "hidden layer widths of the MLP")
     lr: float = arg(2e-3, "Adam learning rate")
     batch_size: int = arg(512, "transitions (and repulsive states) per minibatch")
-    train_steps: int = arg(3000, "gradient steps of training")
+    train_steps: int = arg(4000, "gradient steps of training")
     pair_discount: float = arg(0.99, "pairs (s_t, s_t+j) with j ~ Geometric(1 - discount); "
                                     "0 uses consecutive transitions only")
     barrier_init: float = arg(2.0, "ALLO: initial barrier coefficient b")
