@@ -19,7 +19,8 @@ def _common(parser: argparse.ArgumentParser, *, env_default: str) -> None:
                              f"(default: {env_default})")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--progress", action="store_true", help="show progress bars")
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                        help="show progress bars on stderr (default: when stderr is a terminal)")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -82,6 +83,8 @@ def run(args: argparse.Namespace) -> dict:
     from covering import commands
 
     grid = commands.parse_env(args.env)
+    if args.progress is None:
+        args.progress = sys.stderr.isatty()
     if args.command == "eigen":
         return commands.run_eigen(grid, eigen=build(EigenConfig, args),
                                   sample=build(GridSampleConfig, args), obs=args.obs,

@@ -27,6 +27,7 @@ from covering.io import atomic_write_json, atomic_write_text
 from covering.sampling import sample_grid_transitions
 from covering.spectral import (
     augmented_lambda2,
+    cover_time_bound,
     covering_options,
     eigenspace_cosine,
     fiedler_of_map,
@@ -138,9 +139,10 @@ def run_cover_time(grid: GridMap, *, method: str = "none", n_options: int = 0,
     measured = cover_time(grid, options, n_walks=walks, max_steps=max_steps, seed=seed)
     # lambda_2 of D - A with the options' edges; undefined for options that are not point options
     lambda2 = augmented_lambda2(grid, options)
+    bound = None if lambda2 is None else cover_time_bound(grid.n_states, lambda2)
     return {
         "map": grid.name, "method": method, "options": len(options), "seed": seed,
         "cover_time_mean": measured.mean, "cover_time_ci95": list(measured.ci95),
         "walks": measured.n_walks, "censored": measured.n_censored, "max_steps": max_steps,
-        "lambda2": lambda2, "k": option.k if method == "dco" else None,
+        "lambda2": lambda2, "eq1_bound": bound, "k": option.k if method == "dco" else None,
     }
