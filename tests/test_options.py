@@ -406,3 +406,38 @@ def test_mean_ci95_against_student_t():
 
 def test_mean_ci95_of_one_value_is_the_value():
     assert mean_ci95([0.7]) == (0.7, (0.7, 0.7))
+
+
+class _ConstantTable:
+    """f given by a lookup of obs[:, 0]; flipped() negates it."""
+
+    def __init__(self, values, sign=1.0):
+        self.values, self.sign = np.asarray(values, dtype=float), sign
+
+    def __call__(self, obs):
+        return self.sign * self.values[np.asarray(obs)[:, 0].astype(int)]
+
+    def flipped(self):
+        return _ConstantTable(self.values, -self.sign)
+
+
+class _RecordingLearner:
+    def fit(self, data, reward, terminal, rng):
+        self.terminal = terminal
+        return lambda obs: np.zeros(len(obs), dtype=np.int64)
+
+
+def test_ties_at_the_minimum_fall_back_to_an_inclusive_termination_set():
+    # State 0 (f = 0) holds half the samples, so the 30th percentile is 0 and f < 0 is empty.
+    states = np.array([0, 0, 0, 0, 0, 1, 2, 3, 4, 5])
+    obs = states[:, None].astype(float)
+    data = Transitions(obs=obs, action=np.zeros(10, dtype=np.int64), next_obs=obs[::-1].copy(),
+                       continues=np.ones(10, dtype=bool))
+    f = _ConstantTable([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
+    learner = _RecordingLearner()
+    with pytest.warns(UserWarning, match="f <= beta'"):
+        option, _ = build_option(data, f, 30, learner, orient=False)
+    assert option.threshold == 0.0 and option.inclusive
+    np.testing.assert_array_equal(option.termination(np.arange(6.0)[:, None]),
+                                  [True, False, False, False, False, False])
+    np.testing.assert_array_equal(learner.terminal, obs[::-1, 0] == 0)

@@ -13,6 +13,7 @@ default f is oriented so that the termination set lies away from the behaviour's
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
@@ -50,6 +51,9 @@ class Option:
     """beta': the option terminates where f(s) < threshold."""
     k: float = float("nan")
     """The percentile beta' was taken at."""
+    inclusive: bool = False
+    """True when the termination set is f <= beta' (ties at the minimum of f, see
+    `build_option`)."""
 
 
 def percentile_threshold(values: np.ndarray, k: float) -> float:
@@ -103,16 +107,24 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
             f_s = -f_s
     f_next = eigenfunction(transitions.next_obs)
     threshold = percentile_threshold(f_s, k)
+    # On discrete states the k-th percentile can equal the smallest value of f (when that state
+    # holds more than k% of the samples), and then f(s) < beta' holds nowhere: the option could
+    # never terminate. Fall back to f(s) <= beta' there, and say so.
+    inclusive = not np.any(f_s < threshold)
+    if inclusive:
+        warnings.warn(f"no sampled state has f below its {k}th percentile (ties at the minimum); "
+                      "the termination set is f <= beta' instead", stacklevel=2)
     reward = pseudo_reward(f_s, f_next)
-    terminal = f_next < threshold
+    terminal = f_next <= threshold if inclusive else f_next < threshold
     policy = policy_learner.fit(transitions, reward, terminal, rng)
     f = eigenfunction
 
     def terminates(obs: np.ndarray) -> np.ndarray:
-        return f(obs) < threshold
+        values = f(obs)
+        return values <= threshold if inclusive else values < threshold
 
     def initiates(obs: np.ndarray) -> np.ndarray:
         return ~terminates(obs)
 
-    return Option(initiates, terminates, policy, threshold, float(k)), eigenfunction
+    return Option(initiates, terminates, policy, threshold, float(k), inclusive), eigenfunction
 
