@@ -1,9 +1,10 @@
-"""The paper's Figure 4 protocol on grids, with f oriented (the default) and not.
+"""The paper's Figure 4 protocol on grids, for each orientation of f (away, toward, none).
 
 For each map and seed: discover options from trajectories that start at the map's start cell
 (20 x 500 steps by default), then compare the fraction of free cells visited by 10 walks over
 primitives with that of 5 such walks plus 5 with the options. Same as `covering coverage`, run
-for both orientations side by side.
+for the three orientations side by side: away (the default: termination set away from the
+start), toward (the opposite sign) and none (whatever sign training gave).
 
     python benchmarks/grid_coverage.py --out docs/results/grid_coverage.json
 """
@@ -17,9 +18,10 @@ import time
 from common import DEFAULT_WORKERS, run_jobs, write_results
 
 SETTINGS = (("fourroom", 100), ("GridRoom-16", 300))
+ORIENTATIONS = ("away", "toward", "none")
 
 
-def one(map_name: str, steps: int, orient: bool, seeds: int, n_options: int) -> dict:
+def one(map_name: str, steps: int, orient: str, seeds: int, n_options: int) -> dict:
     import torch
 
     torch.set_num_threads(1)
@@ -53,10 +55,10 @@ def main() -> int:
     parser.add_argument("--out")
     args = parser.parse_args()
     jobs = [(m, steps, orient, args.seeds, args.options) for m, steps in SETTINGS
-            for orient in (True, False)]
+            for orient in ORIENTATIONS]
     started = time.perf_counter()
     rows = sorted(run_jobs(one, jobs, args.workers),
-                  key=lambda r: (r["map"] != "fourroom", not r["orient"]))
+                  key=lambda r: (r["map"] != "fourroom", ORIENTATIONS.index(r["orient"])))
     wall = time.perf_counter() - started
     text = table(rows)
     print(text)

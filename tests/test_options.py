@@ -163,7 +163,7 @@ def test_build_option_without_orientation_hand_values():
     f = StubEigenfunction()
     learner = RecordingLearner()
     rng = np.random.default_rng(7)
-    option, returned = build_option(data, f, 30, learner, orient=False, rng=rng)
+    option, returned = build_option(data, f, 30, learner, orient="none", rng=rng)
 
     assert isinstance(option, Option)
     assert option.threshold == pytest.approx(3.0)       # 30th percentile of 0..10, obs only
@@ -188,7 +188,7 @@ def test_build_option_orients_f_away_from_the_starts():
     data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
     f = StubEigenfunction()
     learner = RecordingLearner()
-    option, returned = build_option(data, f, 30, learner, orient=True)
+    option, returned = build_option(data, f, 30, learner, orient="away")
 
     assert f.flipped_to is not None and returned is f.flipped_to
     assert returned.sign == -1.0
@@ -211,7 +211,7 @@ def test_build_option_keeps_f_when_segment_starts_are_high():
     continues = [True] * 8 + [False, False, False]
     data = _transitions(STUB_OBS, STUB_NEXT, continues)
     f = StubEigenfunction()
-    option, returned = build_option(data, f, 30, RecordingLearner(), orient=True)
+    option, returned = build_option(data, f, 30, RecordingLearner(), orient="away")
     assert returned is f and f.flipped_to is None
     assert option.threshold == pytest.approx(3.0)
 
@@ -221,7 +221,7 @@ def test_build_option_uses_explicit_start_obs(start, flips):
     # The only segment start (row 0, f = 0) would flip f; explicit starts decide instead.
     data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
     f = StubEigenfunction()
-    option, returned = build_option(data, f, 30, RecordingLearner(), orient=True,
+    option, returned = build_option(data, f, 30, RecordingLearner(), orient="away",
                                     start_obs=np.array([[start]]))
     assert (returned is not f) is flips
     assert option.threshold == pytest.approx(-7.0 if flips else 3.0)
@@ -230,7 +230,7 @@ def test_build_option_uses_explicit_start_obs(start, flips):
 def test_build_option_with_orientation_off_ignores_starts():
     data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
     f = StubEigenfunction()
-    _, returned = build_option(data, f, 30, RecordingLearner(), orient=False,
+    _, returned = build_option(data, f, 30, RecordingLearner(), orient="none",
                                start_obs=np.array([[0.0]]))
     assert returned is f and f.flipped_to is None
 
@@ -262,7 +262,7 @@ def test_option_from_known_f_on_a_corridor_heads_for_its_termination_set():
     rng = np.random.default_rng(0)
     data = sample_grid_transitions(corridor, 4000, 40, rng, obs_kind="xy", start="uniform")
     learner = TabularQLearner(ObservationIndex(cell_observations(corridor, "xy")), gamma=0.9)
-    option, _ = build_option(data, ColumnEigenfunction(), 30, learner, orient=False, rng=rng)
+    option, _ = build_option(data, ColumnEigenfunction(), 30, learner, orient="none", rng=rng)
     obs = cell_observations(corridor, "xy")
     term = option.termination(obs)
     # Cells 0..2 have x < 30th percentile of x over (roughly uniform) visits.
@@ -272,7 +272,7 @@ def test_option_from_known_f_on_a_corridor_heads_for_its_termination_set():
     np.testing.assert_array_equal(option.policy(obs[init]), LEFT)
 
     # Oriented from the start cell 'a' (column 0): the termination set moves to the right end.
-    option, flipped = build_option(data, ColumnEigenfunction(), 30, learner, orient=True,
+    option, flipped = build_option(data, ColumnEigenfunction(), 30, learner, orient="away",
                                    start_obs=obs[[corridor.starts[0]]], rng=rng)
     assert flipped.sign == -1.0
     term = option.termination(obs)
@@ -282,7 +282,7 @@ def test_option_from_known_f_on_a_corridor_heads_for_its_termination_set():
 
 # --- deep covering options discovered on grids ---------------------------------------------------
 
-def _discover(name, seed, orient=True):
+def _discover(name, seed, orient="away"):
     grid = load_map(name)
     found = discover_grid_options(grid, 1, eigen=TINY_EIGEN, discovery=TINY_DISCOVERY,
                                   option=OptionConfig(orient=orient), seed=seed)
@@ -320,8 +320,8 @@ def test_termination_set_holds_about_k_percent_of_sampled_states(name, seed):
 def test_orientation_puts_the_start_cell_in_the_initiation_set():
     flipped_somewhere = False
     for seed in range(3):
-        grid, oriented = _discover("tworoom", seed, orient=True)
-        _, plain = _discover("tworoom", seed, orient=False)
+        grid, oriented = _discover("tworoom", seed, orient="away")
+        _, plain = _discover("tworoom", seed, orient="none")
         start = grid.starts[0]
         assert oriented.option.initiation[start] and not oriented.option.termination[start]
         obs = cell_observations(grid, "xy")
@@ -436,8 +436,21 @@ def test_ties_at_the_minimum_fall_back_to_an_inclusive_termination_set():
     f = _ConstantTable([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
     learner = _RecordingLearner()
     with pytest.warns(UserWarning, match="f <= beta'"):
-        option, _ = build_option(data, f, 30, learner, orient=False)
+        option, _ = build_option(data, f, 30, learner, orient="none")
     assert option.threshold == 0.0 and option.inclusive
     np.testing.assert_array_equal(option.termination(np.arange(6.0)[:, None]),
                                   [True, False, False, False, False, False])
     np.testing.assert_array_equal(learner.terminal, obs[::-1, 0] == 0)
+
+
+def test_orient_toward_keeps_the_start_below_the_median_and_bad_values_are_refused():
+    data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
+    f = StubEigenfunction()
+    # f at the start (0) already lies below the median: "toward" keeps the sign.
+    option, returned = build_option(data, f, 30, RecordingLearner(), orient="toward")
+    assert returned is f and f.flipped_to is None
+    assert option.threshold == pytest.approx(3.0)
+    with pytest.raises(ConfigError, match="orient must be"):
+        build_option(data, f, 30, RecordingLearner(), orient="sideways")
+    with pytest.raises(ConfigError, match="orient must be"):
+        OptionConfig(orient="up")

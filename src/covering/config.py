@@ -92,8 +92,10 @@ class OptionConfig:
 
     k: float = arg(30.0, "percentile of f over the dataset's states below which the option "
                          "terminates (0-100)")
-    orient: bool = arg(True, "flip f so that the termination set lies away from the "
-                             "behaviour's start states")
+    orient: str = arg("away", "sign of f: away puts the termination set away from the "
+                              "behaviour's start states (f at the starts above the median), "
+                              "toward the opposite, none keeps the sign training gave",
+                      choices=("away", "toward", "none"))
     gamma: float = arg(0.99, "discount of the option policy's Q-learning")
     alpha: float = arg(0.1, "step size of the option policy's tabular Q-learning")
     sweeps: int = arg(30, "passes of off-policy Q-learning over the dataset")
@@ -101,6 +103,8 @@ class OptionConfig:
     def __post_init__(self):
         _require(0 <= self.k <= 100 and math.isfinite(self.k),
                  f"percentile k must be in [0, 100], got {self.k}")
+        _require(self.orient in ("away", "toward", "none"),
+                 f"orient must be away, toward or none, got {self.orient!r}")
         _require(0 <= self.gamma < 1, f"gamma must be in [0, 1), got {self.gamma}")
         _require(0 < self.alpha <= 1, f"alpha must be in (0, 1], got {self.alpha}")
         _require(self.sweeps > 0, f"sweeps must be positive, got {self.sweeps}")

@@ -87,22 +87,25 @@ def needs_flip(f_values: np.ndarray, f_at_starts: np.ndarray) -> bool:
 
 
 def build_option(transitions: Transitions, eigenfunction, k: float,
-                 policy_learner: PolicyLearner, *, orient: bool = True,
+                 policy_learner: PolicyLearner, *, orient: str = "away",
                  start_obs: np.ndarray | None = None,
                  rng: np.random.Generator | None = None) -> tuple[Option, object]:
     """Algorithm 1, lines 3-7. Returns the option and the (possibly flipped) eigenfunction.
 
     `eigenfunction` maps observations to f values and has `flipped()` (see
-    `covering.eigenfunction.Eigenfunction`). `start_obs` are the behaviour's start states used
-    to orient f; by default the first state of every trajectory segment of `transitions`.
+    `covering.eigenfunction.Eigenfunction`). `orient` is "away" (termination set away from
+    the behaviour's start states, the default), "toward" (the opposite) or "none" (the sign
+    training gave). `start_obs` are those start states; by default the first state of every
+    trajectory segment of `transitions`.
     """
+    if orient not in ("away", "toward", "none"):
+        raise ConfigError(f"orient must be away, toward or none, got {orient!r}")
     rng = rng if rng is not None else np.random.default_rng(0)
     f_s = eigenfunction(transitions.obs)
-    if orient:
+    if orient != "none":
         if start_obs is None:
             start_obs = transitions.obs[segment_starts(transitions)]
-        starts = start_obs
-        if needs_flip(f_s, eigenfunction(starts)):
+        if needs_flip(f_s, eigenfunction(start_obs)) == (orient == "away"):
             eigenfunction = eigenfunction.flipped()
             f_s = -f_s
     f_next = eigenfunction(transitions.next_obs)
