@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from common import DEFAULT_WORKERS, run_jobs, write_results
@@ -40,7 +41,7 @@ def table(records: list[dict], maps, objectives) -> str:
              + " | " + " | ".join(f"{o} s" for o in objectives) + " |",
              "|---|---:|" + "---:|" * (2 * len(objectives))]
     for m in maps:
-        rows = [r for r in records if r["map"] == m]
+        rows = [r for r in records if r["map"] == Path(m).stem]   # a bundled name or a path
         if not rows:
             continue
         cells, secs = [], []
@@ -50,7 +51,7 @@ def table(records: list[dict], maps, objectives) -> str:
             cells.append(f"{cos.mean():.4f} ± {cos.std():.4f} (min {cos.min():.4f})"
                          if cos.size else "-")
             secs.append(f"{sec.mean():.1f}" if sec.size else "-")
-        lines.append(f"| {m} | {rows[0]['states']} | " + " | ".join(cells) + " | "
+        lines.append(f"| {Path(m).stem} | {rows[0]['states']} | " + " | ".join(cells) + " | "
                      + " | ".join(secs) + " |")
     return "\n".join(lines)
 
