@@ -29,8 +29,11 @@ from covering.spectral import (
     augmented_lambda2,
     cover_time_bound,
     covering_options,
+    eigenpairs,
     eigenspace_cosine,
     fiedler_of_map,
+    laplacian_from_transitions,
+    random_walk_matrix,
 )
 
 
@@ -61,12 +64,17 @@ def run_eigen(grid: GridMap, *, eigen: EigenConfig = EigenConfig(),
     f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)), progress=progress)
     cosine, values = learned_cosine(grid, f, obs)
     exact = fiedler_of_map(grid)
+    # lambda_3 / lambda_2 near 1 means v2 and v3 are nearly interchangeable: no sample of
+    # transitions can tell them apart, so also report |cos| with span(v2, v3).
+    eigenvalues, vectors = eigenpairs(laplacian_from_transitions(random_walk_matrix(grid)), 3)
     estimate = None if stats["eigenvalues"] is None else stats["eigenvalues"][1]
     result = {
         "map": grid.name, "objective": eigen.objective, "seed": seed, "states": grid.n_states,
         "transitions": data.size, "obs": obs, "cosine": cosine, "seconds": stats["seconds"],
         "steps": stats["steps"], "lambda2": exact.lambda2, "multiplicity": exact.multiplicity,
         "lambda2_estimate": estimate,
+        "lambda3_over_lambda2": float(eigenvalues[2] / eigenvalues[1]),
+        "cosine_v2_v3": eigenspace_cosine(values, vectors[:, 1:3]),
     }
     if output is not None:
         out = Path(output)
