@@ -19,7 +19,7 @@ from covering.config import (
     to_dict,
 )
 from covering.cover_time import cover_time
-from covering.eigenfunction import Eigenfunction, train_eigenfunction
+from covering.eigenfunction import train_eigenfunction
 from covering.envs.grid import cell_observations
 from covering.envs.gridmap import GridMap, MapError, load_map
 from covering.grid_discovery import coverage_pair, discover_grid_options, mean_ci95
@@ -31,7 +31,7 @@ from covering.spectral import (
     covering_options,
     eigenpairs,
     eigenspace_cosine,
-    fiedler_of_map,
+    fiedler,
     laplacian_from_transitions,
     random_walk_matrix,
 )
@@ -48,12 +48,6 @@ def parse_env(spec: str) -> GridMap:
     return load_map(target)
 
 
-def learned_cosine(grid: GridMap, f: Eigenfunction, obs_kind: str) -> tuple[float, np.ndarray]:
-    """|cosine| of f on all free cells with the exact lambda_2 eigenspace, and f itself."""
-    values = f(cell_observations(grid, obs_kind))
-    return eigenspace_cosine(values, fiedler_of_map(grid).eigenspace), values
-
-
 def run_eigen(grid: GridMap, *, eigen: EigenConfig = EigenConfig(),
               sample: GridSampleConfig = GridSampleConfig(), obs: str = "xy", seed: int = 0,
               output: str | Path | None = None, progress: bool = False) -> dict:
@@ -62,11 +56,13 @@ def run_eigen(grid: GridMap, *, eigen: EigenConfig = EigenConfig(),
     data = sample_grid_transitions(grid, sample.transitions, sample.walk_length, rng,
                                    obs_kind=obs, start="uniform")
     f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)), progress=progress)
-    cosine, values = learned_cosine(grid, f, obs)
-    exact = fiedler_of_map(grid)
+    values = f(cell_observations(grid, obs))
+    laplacian = laplacian_from_transitions(random_walk_matrix(grid))
+    exact = fiedler(laplacian)
+    cosine = eigenspace_cosine(values, exact.eigenspace)
     # lambda_3 / lambda_2 near 1 means v2 and v3 are nearly interchangeable: no sample of
     # transitions can tell them apart, so also report |cos| with span(v2, v3).
-    eigenvalues, vectors = eigenpairs(laplacian_from_transitions(random_walk_matrix(grid)), 3)
+    eigenvalues, vectors = eigenpairs(laplacian, 3)
     estimate = None if stats["eigenvalues"] is None else stats["eigenvalues"][1]
     result = {
         "map": grid.name, "objective": eigen.objective, "seed": seed, "states": grid.n_states,
