@@ -1,4 +1,5 @@
-"""The `covering` command: `eigen`, `coverage`, `cover-time` (see `covering <command> --help`).
+"""The `covering` command: `eigen`, `coverage`, `cover-time`, `sweep`, `report`
+(see `covering <command> --help`).
 
 Bad input ends with one line on stderr, `covering: error: ...`, and exit status 2.
 """
@@ -63,7 +64,63 @@ def make_parser() -> argparse.ArgumentParser:
     add_config_args(cover, DiscoveryConfig, title="discovery", defaults={"start": "uniform"})
     add_config_args(cover, EigenConfig, title="eigenfunction")
     add_config_args(cover, OptionConfig, title="option")
+
+    sweep = sub.add_parser("sweep", help="run a sweep spec (runs over axes and seeds) into a "
+                                         "crash-safe results directory")
+    sweep.add_argument("spec", help="a .toml or .py sweep spec, or a bundled spec name "
+                                    "(eigen-benchmark, eigen-benchmark-quick, ...)")
+    sweep.add_argument("--out", required=True, metavar="DIR",
+                       help="results directory, one subdirectory per run")
+    sweep.add_argument("--backend", default="local", choices=("local", "ray", "serial"),
+                       help="local processes (default), Ray tasks, or in-process (debugging)")
+    sweep.add_argument("--workers", type=int, default=None,
+                       help="worker processes, or CPUs of a local Ray instance "
+                            "(default: the CPU count)")
+    sweep.add_argument("--resume", action="store_true",
+                       help="skip finished runs in DIR and rerun unfinished ones from the start")
+    sweep.add_argument("--address", default=None,
+                       help="Ray cluster address (--backend ray); without it, a local instance")
+    sweep.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
+                       help="a bar over runs and a line per finished run (default: on)")
+
+    report = sub.add_parser("report", help="tables over seeds, Welch t-tests and learning "
+                                           "curves from a results directory")
+    report.add_argument("dir", metavar="DIR", help="the --out directory of a sweep")
+    report.add_argument("--compare", default=None, metavar="AXIS:BASELINE",
+                        help="Welch t-test of each value of AXIS against BASELINE, and one "
+                             "line per value in the plots (default: the spec's report.compare)")
+    report.add_argument("--out", default=None, metavar="FILE",
+                        help="where the Markdown goes (default: DIR/report.md)")
+    report.add_argument("--plots", default=None, metavar="FOLDER",
+                        help="where the PNGs go (default: DIR/plots)")
+    report.add_argument("--smooth", type=int, default=None,
+                        help="moving average over this many points in the plots")
+    report.add_argument("--timing", action=argparse.BooleanOptionalAction, default=True,
+                        help="include machine-dependent timings (default: on)")
     return parser
+
+
+def run_experiment_command(args: argparse.Namespace) -> int:
+    """`sweep` and `report`: they print as they go instead of returning one result."""
+    from covering.experiments import load_sweep, run_sweep, write_report
+
+    if args.command == "report":
+        text, _ = write_report(args.dir, compare=args.compare, out=args.out,
+                               plots_dir=args.plots, include_timing=args.timing,
+                               smooth=args.smooth)
+        print(text, end="")
+        return 0
+    outcome = run_sweep(load_sweep(args.spec), args.out, backend=args.backend,
+                        workers=args.workers, resume=args.resume, address=args.address,
+                        progress=args.progress)
+    print(f"{outcome.total} runs in {outcome.out}: {outcome.skipped} already done, "
+          f"{len(outcome.finished)} finished now, {len(outcome.failed)} failed")
+    for run_id, error in outcome.failed.items():
+        print(f"  failed {run_id}: {error} (see {outcome.out / run_id / 'traceback.txt'})")
+    if outcome.failed:
+        return 1
+    print(f"report: covering report {outcome.out}")
+    return 0
 
 
 def _print(result: dict, as_json: bool) -> None:
@@ -111,8 +168,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
     try:
+        if args.command in ("sweep", "report"):
+            return run_experiment_command(args)
         result = run(args)
-    except (ValueError, DatasetError, CheckpointError, OSError) as err:
+    except (ValueError, RuntimeError, DatasetError, CheckpointError, OSError) as err:
         # ConfigError and MapError are ValueErrors: all user-facing, one line each.
         print(f"covering: error: {err}", file=sys.stderr)
         return 2

@@ -50,12 +50,21 @@ def parse_env(spec: str) -> GridMap:
 
 def run_eigen(grid: GridMap, *, eigen: EigenConfig = EigenConfig(),
               sample: GridSampleConfig = GridSampleConfig(), obs: str = "xy", seed: int = 0,
-              output: str | Path | None = None, progress: bool = False) -> dict:
-    """Sample uniform random walks on `grid`, learn f, compare it with the Fiedler vector."""
+              output: str | Path | None = None, progress: bool = False,
+              record=None, record_every: int = 100) -> dict:
+    """Sample uniform random walks on `grid`, learn f, compare it with the Fiedler vector.
+
+    `record(step=, loss=)`, when given, receives the training loss averaged over each window of
+    `record_every` steps (the learning curve of a sweep run)."""
     rng = np.random.default_rng(seed)
     data = sample_grid_transitions(grid, sample.transitions, sample.walk_length, rng,
                                    obs_kind=obs, start="uniform")
     f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)), progress=progress)
+    if record is not None:
+        losses = np.asarray(stats["losses"])
+        for start in range(0, losses.size, record_every):
+            record(step=min(start + record_every, losses.size),
+                   loss=float(losses[start:start + record_every].mean()))
     values = f(cell_observations(grid, obs))
     laplacian = laplacian_from_transitions(random_walk_matrix(grid))
     exact = fiedler(laplacian)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from dataclasses import dataclass, field
 
 OBJECTIVES = ("gdo", "ggdo", "allo")
@@ -127,30 +128,79 @@ class DiscoveryConfig:
 
 
 
+@dataclass(frozen=True)
+class EigenRunConfig:
+    """One eigenfunction-quality run: sample walks on a map, learn f, compare it with the exact
+    Fiedler vector (the `eigen` task of `covering sweep`, and `covering eigen`)."""
+
+    map: str = arg("GridRoom-16", "a bundled map name or a path to a map file")
+    obs: str = arg("xy", "observation kind f is learned on", choices=("xy", "onehot", "image"))
+    sample: GridSampleConfig = arg(GridSampleConfig(), "how transitions are sampled")
+    eigen: EigenConfig = arg(EigenConfig(), "how f is learned")
+
+    def __post_init__(self):
+        _require(bool(self.map), "map must name a bundled map or a map file")
+        _require(self.obs in ("xy", "onehot", "image"),
+                 f"obs must be xy, onehot or image, got {self.obs!r}")
+
+
 def to_dict(config) -> dict:
-    """A JSON-ready dict of a config (tuples become lists, inf becomes a string)."""
+    """A JSON-ready dict of a config (nested configs become dicts, tuples lists, inf a string)."""
     out = {}
     for f in dataclasses.fields(config):
         value = getattr(config, f.name)
-        if isinstance(value, tuple):
+        if dataclasses.is_dataclass(value):
+            value = to_dict(value)
+        elif isinstance(value, tuple):
             value = list(value)
-        if isinstance(value, float) and math.isinf(value):
+        elif isinstance(value, float) and math.isinf(value):
             value = "inf"
         out[f.name] = value
     return out
 
 
 def from_dict(cls, data: dict):
-    """Inverse of `to_dict`; unknown keys are an error."""
-    names = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = set(data) - set(names)
+    """Inverse of `to_dict`: nested dicts become nested configs, missing fields keep their
+    defaults, ints given for float fields become floats; unknown keys are an error."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{cls.__name__} must be given as a table of fields, got {data!r}")
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = set(data) - names
     if unknown:
-        raise ConfigError(f"unknown {cls.__name__} fields: {', '.join(sorted(unknown))}")
+        raise ConfigError(f"unknown {cls.__name__} fields: {', '.join(sorted(unknown))} "
+                          f"(known: {', '.join(sorted(names))})")
+    hints = typing.get_type_hints(cls)
     kwargs = {}
     for name, value in data.items():
-        if isinstance(value, list):
+        kind = hints[name]
+        if dataclasses.is_dataclass(kind):
+            value = from_dict(kind, value)
+        elif isinstance(value, list):
             value = tuple(value)
-        if value == "inf":
+        elif value == "inf":
             value = math.inf
+        elif kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
         kwargs[name] = value
-    return cls(**kwargs)
+    try:
+        return cls(**kwargs)
+    except TypeError as err:  # a value of the wrong type that validation could not compare
+        raise ConfigError(f"{cls.__name__}: {err}") from None
+
+
+def with_values(config, values: dict):
+    """`config` with dotted fields replaced, e.g. {"eigen.objective": "allo", "map": "x"}."""
+    data = to_dict(config)
+    for path, value in values.items():
+        node = data
+        parts = path.split(".")
+        for part in parts[:-1]:
+            if not isinstance(node.get(part), dict):
+                raise ConfigError(f"{path!r} is not a field of {type(config).__name__}: "
+                                  f"{part!r} is not a nested configuration")
+            node = node[part]
+        if parts[-1] not in node:
+            raise ConfigError(f"{path!r} is not a field of {type(config).__name__} "
+                              f"(fields there: {', '.join(sorted(node))})")
+        node[parts[-1]] = value
+    return from_dict(type(config), data)

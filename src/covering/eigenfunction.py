@@ -313,6 +313,6 @@ def train_eigenfunction(data: Transitions, config: EigenConfig = EigenConfig(), 
     eig = Eigenfunction(net, config, fixed, eigenvalues=eigenvalues)
     if config.objective == "gdo" and config.d > 2:
         eig.ritz = rayleigh_ritz(eig.learned(data.obs), eig.learned(data.next_obs))
-    stats = {"seconds": seconds, "steps": len(losses), "final_loss": losses[-1],
+    stats = {"seconds": seconds, "steps": len(losses), "final_loss": losses[-1], "losses": losses,
              "eigenvalues": None if eigenvalues is None else eigenvalues.tolist()}
     return eig, stats

@@ -1,0 +1,145 @@
+"""`covering sweep`: run every run of a spec on a backend, into a crash-safe results store.
+
+Backends yield each run's outcome as it finishes:
+- serial: in this process, one after another (for debugging);
+- local: a pool of spawned worker processes, one thread each (default: one per CPU);
+- ray: Ray tasks of one CPU each, on a local Ray instance or the cluster at `address`.
+Every backend calls the same `execute_run`, so one spec gives the same numbers on each.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+from tqdm import tqdm
+
+from covering.experiments.spec import Run, Sweep, expand, sweep_to_dict
+from covering.experiments.store import THREAD_ENV, ResultsStore, execute_run
+from covering.experiments.tasks import get_task
+
+BACKENDS = ("local", "ray", "serial")
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    out: Path
+    total: int
+    skipped: int          # already complete before this call (--resume)
+    finished: list[str]   # run ids completed by this call
+    failed: dict          # run id -> one-line error
+
+
+def _jobs(runs: list[Run], store: ResultsStore) -> list[tuple]:
+    return [(r.task, r.config_dict(), r.seed, r.run_id, r.labels, str(store.partial_dir(r.run_id)))
+            for r in runs]
+
+
+def _serial(jobs: list[tuple], workers: int, address: str | None) -> Iterator[dict]:
+    for job in jobs:
+        yield execute_run(*job)
+
+
+@contextlib.contextmanager
+def _thread_env():
+    """One thread per worker for torch, numpy's BLAS and numba, inherited by spawned workers."""
+    saved = {k: os.environ.get(k) for k in THREAD_ENV}
+    os.environ.update(THREAD_ENV)
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
+def _local(jobs: list[tuple], workers: int, address: str | None) -> Iterator[dict]:
+    with _thread_env(), ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+        futures = {pool.submit(execute_run, *job): job for job in jobs}
+        for future in as_completed(futures):
+            try:
+                yield future.result()
+            except BrokenProcessPool as err:  # a worker died (killed, out of memory)
+                yield {"run_id": futures[future][3], "ok": False,
+                       "error": f"worker process died: {err}"}
+
+
+def _ray(jobs: list[tuple], workers: int, address: str | None) -> Iterator[dict]:
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError("the ray backend needs Ray: pip install 'covering-options[ray]' "
+                           "(or use --backend local)") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        ray.init(address=address, num_cpus=None if address else workers,
+                 include_dashboard=False, log_to_driver=False, configure_logging=False,
+                 runtime_env={"env_vars": THREAD_ENV})
+    try:
+        remote = ray.remote(num_cpus=1)(execute_run)
+        pending = {remote.remote(*job): job for job in jobs}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            job = pending.pop(ready[0])
+            try:
+                yield ray.get(ready[0])
+            except ray.exceptions.RayError as err:
+                yield {"run_id": job[3], "ok": False, "error": f"ray task failed: {err}"}
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+_BACKEND_FUNCTIONS = {"serial": _serial, "local": _local, "ray": _ray}
+
+
+def _line(outcome: dict, key: str) -> str:
+    if not outcome["ok"]:
+        return f"FAILED {outcome['run_id']}: {outcome['error']}"
+    value = outcome.get("key")
+    shown = f"{value:.4g}" if isinstance(value, float) else value
+    return f"done   {outcome['run_id']}: {key} {shown} ({outcome['seconds']:.1f} s)"
+
+
+def run_sweep(sweep: Sweep, out: str | Path, *, backend: str = "local",
+              workers: int | None = None, resume: bool = False, address: str | None = None,
+              progress: bool = True) -> SweepOutcome:
+    """Run every run of `sweep` not yet complete in `out`; failures are kept and listed."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}: choose {', '.join(BACKENDS)}")
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {workers}")
+    if address is not None and backend != "ray":
+        raise ValueError("--address is for --backend ray")
+    task = get_task(sweep.task)
+    runs = expand(sweep)
+    store = ResultsStore(out)
+    finished, failed = [], {}
+    with store.lock():
+        done = store.prepare(sweep_to_dict(sweep), [r.run_id for r in runs], resume)
+        todo = [r for r in runs if r.run_id not in set(done)]
+        bar = tqdm(total=len(runs), initial=len(done), unit="run", desc=sweep.name,
+                   disable=not progress, dynamic_ncols=True)
+        outcomes = _BACKEND_FUNCTIONS[backend](_jobs(todo, store), workers, address)
+        for outcome in outcomes:
+            store.finalize(outcome["run_id"], error=outcome.get("error"))
+            if outcome["ok"]:
+                finished.append(outcome["run_id"])
+            else:
+                failed[outcome["run_id"]] = outcome["error"]
+            bar.update(1)
+            if progress:
+                bar.write(_line(outcome, task.key))
+        bar.close()
+        with contextlib.suppress(OSError):
+            store.partial_dir("x").parent.rmdir()  # empty once every run has moved into place
+    return SweepOutcome(Path(out), len(runs), len(done), finished, failed)

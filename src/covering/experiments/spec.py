@@ -1,0 +1,198 @@
+"""Sweep specs: a task, a base configuration, axes to vary and seeds, expanded to runs.
+
+A spec is written in Python (a file that defines `SWEEP = Sweep(...)`) or in TOML:
+
+    name = "eigen-benchmark"
+    task = "eigen"                       # a registered task (covering.experiments.tasks)
+    seeds = [0, 1, 2, 3, 4]
+    [base]                               # fields of the task's config; nested tables nest
+    sample = { transitions = 50000 }
+    [axes]                               # dotted field -> values; runs are the product
+    map = ["GridRoom-16", "GridMaze-19"]
+    "eigen.objective" = ["gdo", "ggdo", "allo"]
+    [report]                             # optional: what `covering report` compares
+    compare = "eigen.objective:gdo"      # Welch t-test of each value against gdo
+
+Every run has an id derived from its task, resolved configuration and seed only, so the same
+spec always gives the same ids, and a run shared by two specs has one id.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import itertools
+import json
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from covering.config import ConfigError, from_dict, to_dict, with_values
+from covering.experiments.tasks import get_task
+
+
+class SpecError(ValueError):
+    """A sweep spec that cannot be read or expanded; the message says what to fix."""
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A declarative sweep. `base` is a config of the task's class or a nested dict of
+    overrides; `axes` maps dotted fields to the values they take."""
+
+    name: str
+    task: str
+    seeds: tuple[int, ...] = (0,)
+    base: object = field(default_factory=dict)
+    axes: dict = field(default_factory=dict)
+    report: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not self.name or any(c in self.name for c in "/\\ "):
+            raise SpecError(f"sweep name {self.name!r} must be non-empty, without spaces or "
+                            "slashes")
+        seeds = tuple(self.seeds)
+        if not seeds or len(set(seeds)) != len(seeds) or not all(
+                isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
+            raise SpecError(f"seeds must be distinct non-negative integers, got {list(seeds)}")
+        object.__setattr__(self, "seeds", seeds)
+        for axis, values in self.axes.items():
+            if axis == "seed":
+                raise SpecError("vary seeds with `seeds`, not an axis named seed")
+            if not isinstance(values, list | tuple) or not values:
+                raise SpecError(f"axis {axis!r} must list at least one value, got {values!r}")
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a sweep: a task, its resolved configuration, a seed and the id they give."""
+
+    run_id: str
+    task: str
+    config: object
+    seed: int
+    labels: dict  # axis -> value, the run's place in the sweep
+
+    def config_dict(self) -> dict:
+        return to_dict(self.config)
+
+
+def _deep_merge(into: dict, overrides: dict, where: str = "") -> dict:
+    out = dict(into)
+    for key, value in overrides.items():
+        if key not in out:
+            raise SpecError(f"base field {where + key!r} is not a field of the task's config "
+                            f"(fields there: {', '.join(sorted(out))})")
+        if isinstance(value, dict) and isinstance(out[key], dict):
+            out[key] = _deep_merge(out[key], value, f"{where}{key}.")
+        else:
+            out[key] = value
+    return out
+
+
+def base_config(sweep: Sweep):
+    """The task's config with the sweep's base applied."""
+    cls = get_task(sweep.task).config
+    if isinstance(sweep.base, cls):
+        return sweep.base
+    if not isinstance(sweep.base, dict):
+        raise SpecError(f"base must be a {cls.__name__} or a table of its fields, "
+                        f"got {type(sweep.base).__name__}")
+    try:
+        return from_dict(cls, _deep_merge(to_dict(cls()), sweep.base))
+    except ConfigError as err:
+        raise SpecError(f"sweep {sweep.name}: base: {err}") from None
+
+
+def _slug(value) -> str:
+    text = Path(str(value)).stem if isinstance(value, str) and "/" in value else str(value)
+    return "".join(c if c.isalnum() or c in "-." else "-" for c in text)[:24]
+
+
+def run_id(task: str, config_dict: dict, seed: int, labels: dict) -> str:
+    """`<axis values>-s<seed>-<hash>`: readable, and stable for one (task, config, seed)."""
+    canonical = json.dumps({"task": task, "config": config_dict, "seed": seed}, sort_keys=True)
+    digest = hashlib.sha256(canonical.encode()).hexdigest()[:10]
+    parts = [_slug(v) for v in labels.values()]
+    return "_".join([*parts, f"s{seed}", digest])
+
+
+def expand(sweep: Sweep) -> list[Run]:
+    """Every run of the sweep: the product of the axes, times the seeds."""
+    base = base_config(sweep)
+    axes = list(sweep.axes)
+    runs, seen = [], set()
+    for values in itertools.product(*(sweep.axes[a] for a in axes)):
+        labels = dict(zip(axes, values, strict=True))
+        try:
+            config = with_values(base, labels)
+        except ConfigError as err:
+            raise SpecError(f"sweep {sweep.name}: axes {labels}: {err}") from None
+        for seed in sweep.seeds:
+            rid = run_id(sweep.task, to_dict(config), seed, labels)
+            if rid in seen:
+                raise SpecError(f"sweep {sweep.name}: two points of the axes give the same run "
+                                f"({labels}, seed {seed}): remove the duplicate value")
+            seen.add(rid)
+            runs.append(Run(rid, sweep.task, config, seed, labels))
+    return runs
+
+
+def bundled_specs() -> list[str]:
+    """Names of the specs shipped with the package (`covering sweep NAME`)."""
+    folder = resources.files("covering.experiments") / "specs"
+    return sorted(p.name.removesuffix(".toml") for p in folder.iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def sweep_from_dict(data: dict, origin: str) -> Sweep:
+    known = {"name", "task", "seeds", "base", "axes", "report"}
+    unknown = set(data) - known
+    if unknown:
+        raise SpecError(f"{origin}: unknown keys {', '.join(sorted(unknown))} "
+                        f"(a spec has {', '.join(sorted(known))})")
+    missing = {"name", "task"} - set(data)
+    if missing:
+        raise SpecError(f"{origin}: missing {', '.join(sorted(missing))}")
+    try:
+        return Sweep(**data)
+    except TypeError as err:
+        raise SpecError(f"{origin}: {err}") from None
+
+
+def load_sweep(spec: str | Path) -> Sweep:
+    """A sweep from a .toml or .py file, or the name of a bundled spec."""
+    path = Path(spec)
+    if not path.exists() and str(spec) in bundled_specs():
+        text = (resources.files("covering.experiments") / "specs" / f"{spec}.toml").read_text()
+        return sweep_from_dict(_parse_toml(text, str(spec)), f"bundled spec {spec}")
+    if not path.is_file():
+        raise SpecError(f"sweep spec {spec} not found: give a .toml or .py file, or one of the "
+                        f"bundled specs: {', '.join(bundled_specs())}")
+    if path.suffix == ".toml":
+        return sweep_from_dict(_parse_toml(path.read_text(), str(path)), str(path))
+    if path.suffix == ".py":
+        module_spec = importlib.util.spec_from_file_location(f"_sweep_{path.stem}", path)
+        module = importlib.util.module_from_spec(module_spec)
+        module_spec.loader.exec_module(module)
+        sweep = getattr(module, "SWEEP", None)
+        if not isinstance(sweep, Sweep):
+            raise SpecError(f"{path} must define SWEEP = covering.experiments.Sweep(...)")
+        return sweep
+    raise SpecError(f"sweep spec {path} must be a .toml or .py file")
+
+
+def _parse_toml(text: str, origin: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SpecError(f"{origin} is not valid TOML: {err}") from None
+
+
+def sweep_to_dict(sweep: Sweep) -> dict:
+    """A JSON-ready record of the sweep, with its base resolved."""
+    return {"name": sweep.name, "task": sweep.task, "seeds": list(sweep.seeds),
+            "base": to_dict(base_config(sweep)),
+            "axes": {k: list(v) for k, v in sweep.axes.items()}, "axis_order": list(sweep.axes),
+            "report": dict(sweep.report)}

@@ -1,0 +1,164 @@
+"""The results store: one directory per run, complete or absent, and one sweep at a time.
+
+    DIR/sweep.json              the spec with its base resolved, and every run id
+    DIR/.lock                   held (flock) by the sweep writing DIR; a second one is refused
+    DIR/.partial/<run-id>/      a run in progress; it moves to DIR/<run-id>/ when it ends
+    DIR/<run-id>/config.json    task, resolved config, seed, axis labels, package version
+    DIR/<run-id>/metrics.csv    the task's declared columns, one row per record
+    DIR/<run-id>/summary.json   summary metrics; written last, so its presence means complete
+    DIR/<run-id>/log.txt        what the task logged
+    DIR/<run-id>/traceback.txt  only for a run that raised (it has no summary.json)
+
+A run directory moves into place with one rename, after summary.json is written, so a sweep
+killed at any moment leaves finished runs whole and the rest in .partial, which --resume clears
+and reruns from the start.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import datetime
+import fcntl
+import io
+import os
+import platform
+import shutil
+import time
+import traceback
+from pathlib import Path
+
+from covering import __version__
+from covering.config import from_dict
+from covering.experiments.tasks import RunContext, get_task
+from covering.io import atomic_write_json, atomic_write_text, read_json
+
+THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+              "NUMBA_NUM_THREADS": "1"}
+
+
+class StoreError(ValueError):
+    """A results directory that cannot be used as asked; the message says what to do."""
+
+
+def is_complete(run_dir: Path) -> bool:
+    return (run_dir / "summary.json").is_file()
+
+
+class ResultsStore:
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+
+    @contextlib.contextmanager
+    def lock(self):
+        """Hold DIR/.lock for the whole sweep; refuse if another process holds it."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        handle = open(self.root / ".lock", "a+")  # noqa: SIM115 - held for the sweep
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "unknown"
+            handle.close()
+            raise StoreError(f"{self.root} is being written by another sweep ({holder}); wait "
+                             "for it to finish or choose another --out") from None
+        try:
+            handle.seek(0)
+            handle.truncate()
+            handle.write(f"pid {os.getpid()} on {platform.node()}\n")
+            handle.flush()
+            yield self
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+            handle.close()
+
+    def prepare(self, sweep_record: dict, run_ids: list[str], resume: bool) -> list[str]:
+        """Check DIR may take this sweep, record it, clear unfinished runs; returns the ids of
+        the runs already complete."""
+        record = {**sweep_record, "runs": run_ids}
+        path = self.root / "sweep.json"
+        done = [r for r in run_ids if is_complete(self.root / r)]
+        if path.is_file():
+            previous = read_json(path)
+            if previous.get("name") != record["name"] or previous.get("runs") != run_ids:
+                raise StoreError(f"{self.root} holds results of another sweep "
+                                 f"({previous.get('name')!r}, {len(previous.get('runs', []))} "
+                                 "runs) or of an edited spec: choose another --out")
+            if done and not resume:
+                raise StoreError(f"{self.root} already holds {len(done)} finished runs of this "
+                                 "sweep: pass --resume to run the rest, or choose another --out")
+        elif any(p.is_dir() and not p.name.startswith(".") for p in self.root.iterdir()):
+            raise StoreError(f"{self.root} is not empty and holds no sweep.json: choose an "
+                             "empty or new --out")
+        shutil.rmtree(self.root / ".partial", ignore_errors=True)
+        for rid in run_ids:  # failed runs are rerun from the start
+            if (self.root / rid).is_dir() and not is_complete(self.root / rid):
+                shutil.rmtree(self.root / rid)
+        atomic_write_json(path, record)
+        return done
+
+    def partial_dir(self, run_id: str) -> Path:
+        return self.root / ".partial" / run_id
+
+    def finalize(self, run_id: str, error: str | None = None) -> Path:
+        """Move a finished (or failed) run into place with one rename. A failed run whose
+        worker died before it wrote anything gets a directory holding the error."""
+        source, target = self.partial_dir(run_id), self.root / run_id
+        if not source.is_dir() and error is not None:
+            atomic_write_text(source / "traceback.txt", error + "\n")
+        if not source.is_dir():
+            raise StoreError(f"run {run_id} wrote no directory at {source}: with a Ray cluster "
+                             "--out must be on a filesystem every node shares")
+        if target.exists():
+            shutil.rmtree(target)
+        os.replace(source, target)
+        return target
+
+
+def _write_metrics(path: Path, columns: tuple[str, ...], rows: list[dict]) -> None:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([repr(row[c]) if isinstance(row[c], float) else row[c] for c in columns])
+    atomic_write_text(path, buffer.getvalue())
+
+
+def execute_run(task_name: str, config_dict: dict, seed: int, run_id: str, labels: dict,
+                run_dir: str) -> dict:
+    """Run one task into `run_dir` (a .partial directory) and return a short outcome.
+
+    Runs in a worker (process pool or Ray) or in-process; torch is held to one thread, so
+    results do not depend on the backend. Exceptions are kept in traceback.txt, not raised."""
+    import torch
+
+    directory = Path(run_dir)
+    directory.mkdir(parents=True, exist_ok=True)
+    task = get_task(task_name)
+    atomic_write_json(directory / "config.json", {
+        "run_id": run_id, "task": task_name, "seed": seed, "labels": labels,
+        "config": config_dict, "version": __version__})
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    started = time.perf_counter()
+    with open(directory / "log.txt", "w") as log:
+        ctx = RunContext(task.columns, log)
+        try:
+            metrics = task.run(from_dict(task.config, config_dict), seed, ctx)
+        except Exception as err:  # kept with the run; the sweep goes on
+            text = traceback.format_exc()
+            log.write(text)
+            atomic_write_text(directory / "traceback.txt", text)
+            error = f"{type(err).__name__}: {err}".splitlines()[0]
+            return {"run_id": run_id, "ok": False, "error": error}
+        finally:
+            torch.set_num_threads(threads)
+    seconds = time.perf_counter() - started
+    _write_metrics(directory / "metrics.csv", task.columns, ctx.rows)
+    timing = {k: metrics.pop(k) for k in task.timing if k in metrics}
+    atomic_write_json(directory / "summary.json", {
+        "run_id": run_id, "seed": seed, "labels": labels, "metrics": metrics,
+        "timing": {**timing, "wall_seconds": seconds},
+        "finished": datetime.datetime.now().isoformat(timespec="seconds"),
+        "host": platform.node()})
+    return {"run_id": run_id, "ok": True, "key": metrics.get(task.key), "seconds": seconds}

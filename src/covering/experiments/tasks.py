@@ -1,0 +1,96 @@
+"""Tasks: what one run of a sweep computes, with the metrics it records.
+
+A task is a function `run(config, seed, ctx) -> dict` over a frozen config dataclass. It logs
+with `ctx.log`, appends rows of its declared `columns` to metrics.csv with `ctx.record`, and
+returns its summary metrics. `get_task` takes a registered name or `module:attribute` for a
+task defined outside the package.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from covering.config import EigenRunConfig
+
+
+@dataclass(frozen=True)
+class Task:
+    """A runnable experiment unit. `key` is the summary metric shown as each run finishes,
+    `metrics` the summary metrics `covering report` tabulates (default: every numeric one;
+    the rest stay in summary.json), `timing` those that depend on the machine (reported
+    apart), and `curves` the (x, y) columns of metrics.csv that it plots."""
+
+    name: str
+    config: type
+    run: Callable
+    columns: tuple[str, ...]
+    key: str
+    metrics: tuple[str, ...] = ()
+    timing: tuple[str, ...] = ()
+    curves: tuple[tuple[str, str], ...] = ()
+    description: str = field(default="", compare=False)
+
+
+class RunContext:
+    """What a task sees of its run: a log and the rows of metrics.csv."""
+
+    def __init__(self, columns: tuple[str, ...], log_handle=None):
+        self.columns = columns
+        self.rows: list[dict] = []
+        self._log = log_handle
+
+    def log(self, message: str) -> None:
+        if self._log is not None:
+            self._log.write(message.rstrip("\n") + "\n")
+            self._log.flush()
+
+    def record(self, **row) -> None:
+        if set(row) != set(self.columns):
+            raise ValueError(f"metrics row has columns {sorted(row)}, the task declares "
+                             f"{list(self.columns)}")
+        self.rows.append(row)
+
+
+def eigen_task(config: EigenRunConfig, seed: int, ctx: RunContext) -> dict:
+    """Learn f on a grid from uniform random walks; |cosine| with the exact Fiedler space."""
+    from covering.commands import run_eigen
+    from covering.envs import load_map
+
+    grid = load_map(config.map)
+    ctx.log(f"map {grid.name}: {grid.n_states} states, objective {config.eigen.objective}")
+    result = run_eigen(grid, eigen=config.eigen, sample=config.sample, obs=config.obs, seed=seed,
+                       record=ctx.record)
+    ctx.log(f"|cos| {result['cosine']:.4f} after {result['steps']} steps "
+            f"in {result['seconds']:.1f} s")
+    return {"cosine": result["cosine"], "cosine_v2_v3": result["cosine_v2_v3"],
+            "states": result["states"], "lambda2": result["lambda2"],
+            "lambda3_over_lambda2": result["lambda3_over_lambda2"],
+            "steps": result["steps"], "seconds": result["seconds"]}
+
+
+TASKS: dict[str, Task] = {
+    "eigen": Task("eigen", EigenRunConfig, eigen_task, columns=("step", "loss"), key="cosine",
+                  metrics=("cosine", "cosine_v2_v3"), timing=("seconds",),
+                  curves=(("step", "loss"),),
+                  description=eigen_task.__doc__),
+}
+
+
+def get_task(name: str) -> Task:
+    """A registered task, or `package.module:attribute` naming a Task object."""
+    if name in TASKS:
+        return TASKS[name]
+    module_name, sep, attribute = name.partition(":")
+    if sep:
+        try:
+            task = getattr(importlib.import_module(module_name), attribute)
+        except (ImportError, AttributeError) as err:
+            raise ValueError(f"task {name!r} cannot be imported ({err}): check the module "
+                             "path and that it is importable by the workers") from None
+        if isinstance(task, Task):
+            return task
+        raise ValueError(f"{name} is a {type(task).__name__}, not a covering.experiments.Task")
+    raise ValueError(f"unknown task {name!r}: choose one of {', '.join(sorted(TASKS))}, or "
+                     "give module:attribute of your own Task")

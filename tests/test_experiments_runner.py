@@ -1,0 +1,165 @@
+"""The sweep runner: crash safety with --resume, identical backends, failures, one writer."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from covering.cli import main
+from covering.experiments import StoreError, Sweep, expand, load_results, run_sweep
+from covering.experiments.report import markdown
+from covering.experiments.store import ResultsStore
+
+TINY = {"sample": {"transitions": 1000, "walk_length": 20},
+        "eigen": {"train_steps": 40, "batch_size": 32, "hidden": [8]}}
+
+
+def tiny_sweep(name="tiny", maps=("GridMaze-19", "fourroom"), seeds=(0, 1), steps=40):
+    base = {**TINY, "eigen": {**TINY["eigen"], "train_steps": steps}}
+    return Sweep(name=name, task="eigen", seeds=seeds, base=base,
+                 axes={"map": list(maps), "eigen.objective": ["gdo", "allo"]},
+                 report={"compare": "eigen.objective:gdo"})
+
+
+def snapshot(out: Path) -> dict:
+    """Every run's metrics and learning curve: what must not depend on how the sweep ran."""
+    results = load_results(out)
+    return {r["run_id"]: (r["metrics"], (r["dir"] / "metrics.csv").read_text())
+            for r in results.runs}
+
+
+def report_text(out: Path) -> str:
+    return markdown(load_results(out), compare=("eigen.objective", "gdo"), include_timing=False)
+
+
+@pytest.fixture(scope="module")
+def serial_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial") / "sweep"
+    outcome = run_sweep(tiny_sweep(), out, backend="serial", progress=False)
+    assert outcome.failed == {} and len(outcome.finished) == 8
+    return out
+
+
+def test_store_layout(serial_run):
+    runs = expand(tiny_sweep())
+    for run in runs:
+        run_dir = serial_run / run.run_id
+        assert {p.name for p in run_dir.iterdir()} == {"config.json", "metrics.csv",
+                                                       "summary.json", "log.txt"}
+        config = json.loads((run_dir / "config.json").read_text())
+        assert config["config"]["eigen"]["train_steps"] == 40 and config["seed"] == run.seed
+        rows = (run_dir / "metrics.csv").read_text().splitlines()
+        assert rows[0] == "step,loss" and len(rows) == 2   # 40 steps, windows of 100
+    assert not (serial_run / ".partial").exists()
+    sweep = json.loads((serial_run / "sweep.json").read_text())
+    assert sweep["runs"] == [r.run_id for r in runs]
+
+
+def test_local_backend_matches_serial(serial_run, tmp_path):
+    out = tmp_path / "local"
+    run_sweep(tiny_sweep(), out, backend="local", workers=2, progress=False)
+    assert snapshot(out) == snapshot(serial_run)
+    assert report_text(out) == report_text(serial_run)
+
+
+def test_ray_backend_matches_serial(serial_run, tmp_path):
+    pytest.importorskip("ray", reason="ray is not installed: pip install 'covering-options[ray]'")
+    out = tmp_path / "ray"
+    run_sweep(tiny_sweep(), out, backend="ray", workers=2, progress=False)
+    assert snapshot(out) == snapshot(serial_run)
+
+
+def test_sigkill_then_resume_gives_the_uninterrupted_report(tmp_path):
+    sweep = tiny_sweep(name="killed", seeds=(0, 1, 2), steps=600)
+    reference = tmp_path / "reference"
+    run_sweep(sweep, reference, backend="serial", progress=False)
+    spec = tmp_path / "killed.toml"
+    spec.write_text('name = "killed"\ntask = "eigen"\nseeds = [0, 1, 2]\n'
+                    '[base]\nsample = { transitions = 1000, walk_length = 20 }\n'
+                    'eigen = { train_steps = 600, batch_size = 32, hidden = [8] }\n'
+                    '[axes]\nmap = ["GridMaze-19", "fourroom"]\n'
+                    '"eigen.objective" = ["gdo", "allo"]\n'
+                    '[report]\ncompare = "eigen.objective:gdo"\n')
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "covering.cli", "sweep", str(spec), "--out", str(out),
+               "--backend", "serial", "--no-progress"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        done = [p for p in out.glob("*/summary.json")] if out.exists() else []
+        if len(done) >= 2:
+            break
+        time.sleep(0.02)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    finished_before = len(list(out.glob("*/summary.json")))
+    assert 2 <= finished_before < 12, "the sweep must be killed mid-way"
+    # every run directory in place is complete; the one in flight stayed in .partial
+    assert all((d / "summary.json").is_file() for d in out.iterdir()
+               if d.is_dir() and not d.name.startswith(".") )
+    with pytest.raises(StoreError, match="pass --resume"):
+        run_sweep(sweep, out, backend="serial", progress=False)
+    outcome = run_sweep(sweep, out, backend="serial", resume=True, progress=False)
+    assert outcome.skipped == finished_before and len(outcome.finished) == 12 - finished_before
+    assert report_text(out) == report_text(reference)
+    assert snapshot(out) == snapshot(reference)
+
+
+def test_a_failing_run_is_kept_and_the_sweep_goes_on(tmp_path, capsys):
+    out = tmp_path / "fail"
+    sweep = tiny_sweep(name="fails", maps=("fourroom", "no-such-map"), seeds=(0,))
+    outcome = run_sweep(sweep, out, backend="serial", progress=False)
+    assert len(outcome.finished) == 2 and len(outcome.failed) == 2
+    for run_id, error in outcome.failed.items():
+        assert "no-such-map" in run_id and "no-such-map" in error
+        assert "Traceback" in (out / run_id / "traceback.txt").read_text()
+        assert not (out / run_id / "summary.json").exists()
+    text = markdown(load_results(out), include_timing=False)
+    assert "2 of 4 runs complete, 2 failed" in text and "## Failed runs" in text
+    # --resume reruns the failed runs (and they fail again, still reported)
+    again = run_sweep(sweep, out, backend="serial", resume=True, progress=False)
+    assert again.skipped == 2 and set(again.failed) == set(outcome.failed)
+
+
+def test_one_writer_at_a_time(tmp_path):
+    out = tmp_path / "busy"
+    with ResultsStore(out).lock(), pytest.raises(StoreError, match="another sweep"):
+        run_sweep(tiny_sweep(), out, backend="serial", progress=False)
+
+
+def test_another_sweep_cannot_write_into_a_results_dir(serial_run):
+    with pytest.raises(StoreError, match="another sweep|edited spec"):
+        run_sweep(tiny_sweep(seeds=(0,)), serial_run, backend="serial", resume=True,
+                  progress=False)
+
+
+def test_cli_sweep_and_report(tmp_path, capsys):
+    spec = tmp_path / "cli.py"
+    spec.write_text("from covering.experiments import Sweep\n"
+                    "SWEEP = Sweep(name='cli', task='eigen', seeds=(0, 1), base="
+                    + repr(TINY) + ", axes={'eigen.objective': ['gdo', 'allo']})\n")
+    out = tmp_path / "cli-out"
+    assert main(["sweep", str(spec), "--out", str(out), "--backend", "serial",
+                 "--no-progress"]) == 0
+    assert "4 runs in" in capsys.readouterr().out
+    assert main(["report", str(out), "--compare", "eigen.objective:gdo"]) == 0
+    text = capsys.readouterr().out
+    assert "## cosine" in text and "Welch t-test" in text and "| allo |" in text
+    assert (out / "report.md").read_text() == text
+    assert (out / "plots" / "loss_vs_step.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["sweep", "nope.toml", "--out", "x"], "not found"),
+    (["report", "."], "holds no sweep.json"),
+])
+def test_cli_errors_are_one_line(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("covering: error:") and message in err and "\n" not in err

@@ -1,0 +1,108 @@
+"""Sweep specs: expansion, stable run ids, Python and TOML specs, and clear errors."""
+
+import pytest
+
+from covering.config import ConfigError, EigenRunConfig, from_dict, to_dict, with_values
+from covering.experiments import SpecError, Sweep, expand, load_sweep
+from covering.experiments.spec import bundled_specs
+
+TOML = """
+name = "demo"
+task = "eigen"
+seeds = [0, 1]
+[base]
+sample = { transitions = 2000 }
+eigen = { train_steps = 50, eta = 1 }
+[axes]
+map = ["GridMaze-19", "fourroom"]
+"eigen.objective" = ["gdo", "allo"]
+"""
+
+PY = """
+from covering.experiments import Sweep
+SWEEP = Sweep(name="demo", task="eigen", seeds=range(2),
+              base={"sample": {"transitions": 2000}, "eigen": {"train_steps": 50, "eta": 1.0}},
+              axes={"map": ["GridMaze-19", "fourroom"], "eigen.objective": ["gdo", "allo"]})
+"""
+
+
+def test_expand_is_the_product_of_axes_and_seeds(tmp_path):
+    (tmp_path / "demo.toml").write_text(TOML)
+    runs = expand(load_sweep(tmp_path / "demo.toml"))
+    assert len(runs) == 2 * 2 * 2
+    assert {(r.labels["map"], r.labels["eigen.objective"], r.seed) for r in runs} == {
+        (m, o, s) for m in ("GridMaze-19", "fourroom") for o in ("gdo", "allo") for s in (0, 1)}
+    first = runs[0]
+    assert first.config.sample.transitions == 2000 and first.config.eigen.train_steps == 50
+    assert first.config.eigen.eta == 1.0 and isinstance(first.config.eigen.eta, float)
+    assert first.config.sample.walk_length == 50  # untouched fields keep their defaults
+
+
+def test_same_spec_gives_same_ids_in_toml_and_python(tmp_path):
+    (tmp_path / "a.toml").write_text(TOML)
+    (tmp_path / "b.py").write_text(PY)
+    ids_toml = [r.run_id for r in expand(load_sweep(tmp_path / "a.toml"))]
+    again = [r.run_id for r in expand(load_sweep(tmp_path / "a.toml"))]
+    ids_py = [r.run_id for r in expand(load_sweep(tmp_path / "b.py"))]
+    assert ids_toml == again == ids_py
+    assert len(set(ids_toml)) == len(ids_toml)
+    assert ids_toml[0].startswith("GridMaze-19_gdo_s0_")
+
+
+def test_run_id_changes_with_config_and_seed_only():
+    a = Sweep(name="a", task="eigen", seeds=(0,), axes={"eigen.lr": [1e-3]})
+    b = Sweep(name="b", task="eigen", seeds=(0,), base={"eigen": {"lr": 1e-3}},
+              axes={"eigen.lr": [1e-3]})
+    c = Sweep(name="a", task="eigen", seeds=(0,), axes={"eigen.lr": [2e-3]})
+    d = Sweep(name="a", task="eigen", seeds=(1,), axes={"eigen.lr": [1e-3]})
+    ids = [expand(s)[0].run_id for s in (a, b, c, d)]
+    assert ids[0] == ids[1]          # the sweep's name is not part of a run's identity
+    assert len(set(ids[1:])) == 3
+
+
+def test_nested_config_round_trip():
+    config = with_values(EigenRunConfig(), {"eigen.objective": "allo", "eigen.hidden": [64],
+                                            "map": "fourroom"})
+    assert config.eigen.hidden == (64,) and config.map == "fourroom"
+    assert from_dict(EigenRunConfig, to_dict(config)) == config
+
+
+@pytest.mark.parametrize("sweep, message", [
+    (dict(name="x", task="nope"), "unknown task 'nope'"),
+    (dict(name="x", task="eigen", axes={"eigen.nope": [1]}), "'eigen.nope' is not a field"),
+    (dict(name="x", task="eigen", axes={"eigen.eta": [-1.0]}), "eta must be a positive"),
+    (dict(name="x", task="eigen", base={"nope": 1}), "base field 'nope'"),
+    (dict(name="x", task="eigen", axes={"map": []}), "must list at least one value"),
+    (dict(name="x", task="eigen", axes={"map": ["a", "a"]}), "same run"),
+])
+def test_bad_specs_fail_clearly(sweep, message):
+    with pytest.raises((SpecError, ValueError), match=message):
+        expand(Sweep(**sweep))
+
+
+@pytest.mark.parametrize("seeds", [(), (0, 0), (-1,), (1.5,)])
+def test_bad_seeds(seeds):
+    with pytest.raises(SpecError, match="seeds must be distinct non-negative integers"):
+        Sweep(name="x", task="eigen", seeds=seeds)
+
+
+def test_bad_files(tmp_path):
+    (tmp_path / "bad.toml").write_text("name = [")
+    with pytest.raises(SpecError, match="not valid TOML"):
+        load_sweep(tmp_path / "bad.toml")
+    (tmp_path / "extra.toml").write_text('name = "x"\ntask = "eigen"\nseed = 1\n')
+    with pytest.raises(SpecError, match="unknown keys seed"):
+        load_sweep(tmp_path / "extra.toml")
+    (tmp_path / "empty.py").write_text("x = 1\n")
+    with pytest.raises(SpecError, match="must define SWEEP"):
+        load_sweep(tmp_path / "empty.py")
+    with pytest.raises(SpecError, match="not found"):
+        load_sweep(tmp_path / "missing.toml")
+
+
+def test_bundled_specs_expand():
+    assert "eigen-benchmark" in bundled_specs()
+    runs = expand(load_sweep("eigen-benchmark"))
+    assert len(runs) == 6 * 3 * 5
+    with pytest.raises(ConfigError):
+        with_values(EigenRunConfig(), {"obs": "pixels"})
