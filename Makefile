@@ -15,7 +15,8 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(PY) benchmarks/eigen_quality.py --quick
+	$(VENV)/bin/covering sweep eigen-benchmark-quick --out runs/eigen-benchmark-quick --resume
+	$(VENV)/bin/covering report runs/eigen-benchmark-quick
 
 test: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
@@ -24,7 +25,8 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks
 
 bench: $(STAMP)
-	$(PY) benchmarks/eigen_quality.py
+	$(VENV)/bin/covering sweep eigen-benchmark --out runs/eigen-benchmark --resume
+	$(VENV)/bin/covering report runs/eigen-benchmark
 
 clean:
 	rm -rf $(VENV) build *.egg-info src/*.egg-info

@@ -1,4 +1,5 @@
-"""The `covering` command: `eigen`, `coverage`, `cover-time`, `sweep`, `report`
+"""The `covering` command: `eigen`, `coverage`, `cover-time`, `sweep`, `report`, `experiment`,
+`discover`
 (see `covering <command> --help`).
 
 Bad input ends with one line on stderr, `covering: error: ...`, and exit status 2.
@@ -11,7 +12,15 @@ import json
 import sys
 
 from covering.cliargs import add_config_args, build
-from covering.config import DiscoveryConfig, EigenConfig, GridSampleConfig, OptionConfig
+from covering.config import (
+    DiscoveryConfig,
+    EigenConfig,
+    GridSampleConfig,
+    OptionConfig,
+    PinballDiscoveryConfig,
+    QConfig,
+    to_dict,
+)
 
 
 def _common(parser: argparse.ArgumentParser, *, env_default: str) -> None:
@@ -83,6 +92,31 @@ def make_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
                        help="a bar over runs and a line per finished run (default: on)")
 
+    experiment = sub.add_parser("experiment", help="run the sweeps behind a result of the "
+                                                   "paper, with reports and figures")
+    experiment.add_argument("name", choices=("pinball-offline",),
+                            help="pinball-offline: Figure 3e, Table 1 and Figure 4a-d")
+    experiment.add_argument("--full", action="store_true",
+                            help="the paper's budget (default: a reduced one, minutes on 2 cores)")
+    experiment.add_argument("--out", default="runs", metavar="DIR",
+                            help="where the sweeps and the summary go (default: runs)")
+    experiment.add_argument("--backend", default="local", choices=("local", "ray", "serial"))
+    experiment.add_argument("--workers", type=int, default=None)
+    experiment.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True)
+
+    discover = sub.add_parser("discover", help="discover options offline in Pinball and save "
+                                               "them (f and policy weights, JSON metadata)")
+    discover.add_argument("--env", default="pinball_medium_gp1",
+                          help="Pinball configuration: a bundled name or a .cfg path "
+                               "(default: pinball_medium_gp1)")
+    discover.add_argument("--options", type=int, default=3, help="options to discover")
+    discover.add_argument("--out", required=True, metavar="DIR", help="where the options go")
+    discover.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    discover.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    add_config_args(discover, PinballDiscoveryConfig, title="discovery")
+    add_config_args(discover, EigenConfig, title="eigenfunction", defaults={"eta": 1.0})
+    add_config_args(discover, QConfig, title="Fourier Q-learning")
+
     report = sub.add_parser("report", help="tables over seeds, Welch t-tests and learning "
                                            "curves from a results directory")
     report.add_argument("dir", metavar="DIR", help="the --out directory of a sweep")
@@ -100,9 +134,42 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def run_discover(args: argparse.Namespace) -> int:
+    from covering.discovery import discover_pinball_options, pinball_basis
+    from covering.envs.pinball.config import load_config
+    from covering.saved_options import save_options
+
+    if args.options < 1:
+        raise ValueError(f"--options must be at least 1, got {args.options}")
+    config = load_config(args.env)
+    q = build(QConfig, args)
+    found = discover_pinball_options(
+        args.options, config=config, discovery=build(PinballDiscoveryConfig, args),
+        eigen=build(EigenConfig, args), q=q, seed=args.seed,
+        progress=sys.stderr.isatty() if args.progress is None else args.progress, log=print)
+    save_options(args.out, found, env=config.name, basis=pinball_basis(config, q.order), q=q,
+                 extra={"seed": args.seed,
+                        "discovery": to_dict(build(PinballDiscoveryConfig, args)),
+                        "eigen": to_dict(build(EigenConfig, args))})
+    print(f"{len(found)} options saved to {args.out}")
+    return 0
+
+
 def run_experiment_command(args: argparse.Namespace) -> int:
-    """`sweep` and `report`: they print as they go instead of returning one result."""
+    """`sweep`, `report`, `experiment` and `discover`: they print as they go instead of
+    returning one result."""
     from covering.experiments import load_sweep, run_sweep, write_report
+    from covering.experiments.experiment import run_experiment
+
+    if args.command == "discover":
+        return run_discover(args)
+    if args.command == "experiment":
+        text, path = run_experiment(args.name, full=args.full, out=args.out,
+                                    backend=args.backend, workers=args.workers,
+                                    progress=args.progress)
+        print(text, end="")
+        print(f"\nreport written to {path}")
+        return 0
 
     if args.command == "report":
         text, _ = write_report(args.dir, compare=args.compare, out=args.out,
@@ -168,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command in ("sweep", "report"):
+        if args.command in ("sweep", "report", "experiment", "discover"):
             return run_experiment_command(args)
         result = run(args)
     except (ValueError, RuntimeError, DatasetError, CheckpointError, OSError) as err:

@@ -129,6 +129,25 @@ class DiscoveryConfig:
 
 
 @dataclass(frozen=True)
+class QConfig:
+    """Linear Q-learning over a Fourier basis (the paper's Appendix A.1 values)."""
+
+    order: int = arg(3, "order of the Fourier basis ((order + 1)^dim features)")
+    alpha: float = arg(0.1, "step size; feature i learns at alpha / ||c_i||")
+    gamma: float = arg(0.99, "discount")
+    epsilon: float = arg(0.05, "exploration rate of epsilon-greedy")
+    normalised: bool = arg(True, "divide each step by max(1, sum_i (alpha_i / alpha) phi_i^2) "
+                                 "so an update moves Q(s, a) at most alpha of the way to its "
+                                 "target; plain steps diverge with 256 features")
+
+    def __post_init__(self):
+        _require(0 <= self.order <= 8, f"Fourier order must be in 0..8, got {self.order}")
+        _require(0 < self.alpha <= 1, f"alpha must be in (0, 1], got {self.alpha}")
+        _require(0 <= self.gamma < 1, f"gamma must be in [0, 1), got {self.gamma}")
+        _require(0 <= self.epsilon <= 1, f"epsilon must be in [0, 1], got {self.epsilon}")
+
+
+@dataclass(frozen=True)
 class EigenRunConfig:
     """One eigenfunction-quality run: sample walks on a map, learn f, compare it with the exact
     Fiedler vector (the `eigen` task of `covering sweep`, and `covering eigen`)."""
@@ -142,6 +161,64 @@ class EigenRunConfig:
         _require(bool(self.map), "map must name a bundled map or a map file")
         _require(self.obs in ("xy", "onehot", "image"),
                  f"obs must be xy, onehot or image, got {self.obs!r}")
+
+
+@dataclass(frozen=True)
+class PinballDiscoveryConfig:
+    """Offline discovery in Pinball (the paper's Section 4.1 and Appendix A.1)."""
+
+    trajectories: int = arg(100, "trajectories sampled before each option")
+    trajectory_length: int = arg(1000, "steps per trajectory")
+    k: float = arg(30.0, "percentile of f below which an option terminates (0-100)")
+    orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
+                              "or none", choices=("away", "toward", "none"))
+    passes: int = arg(10, "passes of off-policy Q-learning over the sampled transitions")
+    option_gamma: float = arg(0.9, "discount of the option policies' Q-learning. The pseudo-"
+                                   "reward f(s) - f(s') telescopes, so its action gap shrinks "
+                                   "with 1 - gamma: at the paper's 0.99 Fourier Q-learning "
+                                   "learns no useful policy (benchmarks/option_gamma.py)")
+
+    def __post_init__(self):
+        _require(0 <= self.option_gamma < 1,
+                 f"option_gamma must be in [0, 1), got {self.option_gamma}")
+        _require(self.trajectories > 0, f"trajectories must be positive, got {self.trajectories}")
+        _require(self.trajectory_length > 0,
+                 f"trajectory_length must be positive, got {self.trajectory_length}")
+        _require(0 <= self.k <= 100 and math.isfinite(self.k),
+                 f"percentile k must be in [0, 100], got {self.k}")
+        _require(self.orient in ("away", "toward", "none"),
+                 f"orient must be away, toward or none, got {self.orient!r}")
+        _require(self.passes > 0, f"passes must be positive, got {self.passes}")
+
+
+PINBALL_METHODS = ("flat", "base-pretrained", "dco")
+
+
+@dataclass(frozen=True)
+class PinballRunConfig:
+    """One Pinball run: discover options (dco) or pretrain on the reward (base-pretrained),
+    then learn the task for `episodes` episodes (the `pinball` task of `covering sweep`)."""
+
+    method: str = arg("dco", "flat (primitives only), base-pretrained (flat, first trained on "
+                             "the reward for as many episodes as discovery sampled) or dco",
+                      choices=PINBALL_METHODS)
+    options: int = arg(3, "options to discover (dco); base-pretrained pretrains for "
+                          "options x trajectories episodes")
+    env: str = arg("pinball_medium_gp1", "Pinball configuration: bundled name or .cfg path")
+    episodes: int = arg(100, "episodes of learning the task")
+    max_steps: int = arg(1000, "time limit of an episode (truncation, not termination)")
+    discovery: PinballDiscoveryConfig = arg(PinballDiscoveryConfig(), "offline discovery")
+    eigen: EigenConfig = arg(EigenConfig(eta=1.0), "how f is learned (the paper: eta = 1)")
+    q: QConfig = arg(QConfig(), "Fourier Q-learning of the agent and the option policies")
+
+    def __post_init__(self):
+        _require(self.method in PINBALL_METHODS,
+                 f"method must be one of {', '.join(PINBALL_METHODS)}, got {self.method!r}")
+        _require(self.options >= 0, f"options must be >= 0, got {self.options}")
+        _require(self.method == "flat" or self.options > 0,
+                 f"method {self.method} needs options >= 1")
+        _require(self.episodes > 0, f"episodes must be positive, got {self.episodes}")
+        _require(self.max_steps > 0, f"max_steps must be positive, got {self.max_steps}")
 
 
 def to_dict(config) -> dict:

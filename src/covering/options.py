@@ -120,7 +120,14 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     reward = pseudo_reward(f_s, f_next)
     terminal = f_next <= threshold if inclusive else f_next < threshold
     policy = policy_learner.fit(transitions, reward, terminal, rng)
-    f = eigenfunction
+    return threshold_option(eigenfunction, threshold, policy, k=k, inclusive=inclusive), \
+        eigenfunction
+
+
+def threshold_option(f, threshold: float, policy: Policy, *, k: float = float("nan"),
+                     inclusive: bool = False) -> Option:
+    """The option of Algorithm 1 from its parts: it terminates where f(s) < threshold (or <=
+    when `inclusive`) and initiates everywhere else."""
 
     def terminates(obs: np.ndarray) -> np.ndarray:
         values = f(obs)
@@ -129,5 +136,4 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     def initiates(obs: np.ndarray) -> np.ndarray:
         return ~terminates(obs)
 
-    return Option(initiates, terminates, policy, threshold, float(k), inclusive), eigenfunction
-
+    return Option(initiates, terminates, policy, float(threshold), float(k), inclusive)

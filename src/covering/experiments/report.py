@@ -96,10 +96,15 @@ def _axes(results: Results) -> list[str]:
     return list(results.sweep.get("axis_order", results.sweep["axes"]))
 
 
+def _values(values: list) -> list:
+    return [v["label"] if isinstance(v, dict) else v for v in values]
+
+
 def groups(results: Results) -> dict[tuple, list[dict]]:
     """Complete runs by their point on the axes, in the order the spec lists the values."""
     axes = _axes(results)
-    order = {a: [str(v) for v in results.sweep["axes"][a]] for a in axes}
+    order = {a: [str(v["label"] if isinstance(v, dict) else v) for v in results.sweep["axes"][a]]
+             for a in axes}
     grouped: dict[tuple, list[dict]] = {}
     for run in results.runs:
         key = tuple(str(run["labels"][a]) for a in axes)
@@ -173,8 +178,10 @@ def _welch_table(results: Results, axis: str, baseline: str) -> str:
         if not base:
             continue
         for metric in metrics:
-            a = [r["metrics"][metric] for r in runs]
-            b = [r["metrics"][metric] for r in base]
+            a = [r["metrics"][metric] for r in runs if r["metrics"].get(metric) is not None]
+            b = [r["metrics"][metric] for r in base if r["metrics"].get(metric) is not None]
+            if not a or not b:
+                continue
             t, p = welch(a, b)
             rest = [k for j, k in enumerate(key) if j != i]
             lines.append("| " + " | ".join([*rest, key[i], metric,
@@ -190,7 +197,8 @@ def markdown(results: Results, *, compare: tuple[str, str] | None = None,
     n_total = len(sweep["runs"])
     out = [f"# {sweep['name']}", "",
            f"Task `{sweep['task']}`; axes: "
-           + (", ".join(f"`{a}` in {sweep['axes'][a]}" for a in _axes(results)) or "none")
+           + (", ".join(f"`{a}` in {_values(sweep['axes'][a])}" for a in _axes(results))
+              or "none")
            + f"; seeds {sweep['seeds']}.",
            f"{len(results.runs)} of {n_total} runs complete, {len(results.failed)} failed, "
            f"{len(results.missing)} not run. Statistics are over seeds: mean, sample standard "

@@ -13,6 +13,11 @@ A spec is written in Python (a file that defines `SWEEP = Sweep(...)`) or in TOM
     [report]                             # optional: what `covering report` compares
     compare = "eigen.objective:gdo"      # Welch t-test of each value against gdo
 
+An axis whose values are tables varies several fields together; each table has a `label`:
+
+    agent = [{ label = "flat", method = "flat", options = 0 },
+             { label = "dco-3", method = "dco", options = 3 }]
+
 Every run has an id derived from its task, resolved configuration and seed only, so the same
 spec always gives the same ids, and a run shared by two specs has one id.
 """
@@ -124,9 +129,19 @@ def expand(sweep: Sweep) -> list[Run]:
     axes = list(sweep.axes)
     runs, seen = [], set()
     for values in itertools.product(*(sweep.axes[a] for a in axes)):
-        labels = dict(zip(axes, values, strict=True))
+        labels, fields = {}, {}
+        for axis, value in zip(axes, values, strict=True):
+            if isinstance(value, dict):
+                if "label" not in value:
+                    raise SpecError(f"sweep {sweep.name}: axis {axis!r} has a table without a "
+                                    f"label: {value}")
+                labels[axis] = value["label"]
+                fields.update({k: v for k, v in value.items() if k != "label"})
+            else:
+                labels[axis] = value
+                fields[axis] = value
         try:
-            config = with_values(base, labels)
+            config = with_values(base, fields)
         except ConfigError as err:
             raise SpecError(f"sweep {sweep.name}: axes {labels}: {err}") from None
         for seed in sweep.seeds:

@@ -142,7 +142,7 @@ def execute_run(task_name: str, config_dict: dict, seed: int, run_id: str, label
     torch.set_num_threads(1)
     started = time.perf_counter()
     with open(directory / "log.txt", "w") as log:
-        ctx = RunContext(task.columns, log)
+        ctx = RunContext(task.columns, log, directory)
         try:
             metrics = task.run(from_dict(task.config, config_dict), seed, ctx)
         except Exception as err:  # kept with the run; the sweep goes on

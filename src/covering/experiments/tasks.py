@@ -12,7 +12,8 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from covering.config import EigenRunConfig
+from covering.config import EigenRunConfig, PinballRunConfig
+from covering.experiments.pinball import pinball_task
 
 
 @dataclass(frozen=True)
@@ -34,10 +35,12 @@ class Task:
 
 
 class RunContext:
-    """What a task sees of its run: a log and the rows of metrics.csv."""
+    """What a task sees of its run: a log, the rows of metrics.csv, and its directory (files
+    written there move into place with the run)."""
 
-    def __init__(self, columns: tuple[str, ...], log_handle=None):
+    def __init__(self, columns: tuple[str, ...], log_handle=None, directory=None):
         self.columns = columns
+        self.directory = directory  # the run's directory, for artifacts (saved options, ...)
         self.rows: list[dict] = []
         self._log = log_handle
 
@@ -75,6 +78,14 @@ TASKS: dict[str, Task] = {
                   metrics=("cosine", "cosine_v2_v3"), timing=("seconds",),
                   curves=(("step", "loss"),),
                   description=eigen_task.__doc__),
+    "pinball": Task("pinball", PinballRunConfig, pinball_task,
+                    columns=("episode", "episode_return", "steps", "goal"), key="mean_return",
+                    metrics=("mean_return", "final_return", "goal_rate",
+                             "coverage_without_options", "coverage_with_first_option",
+                             *(f"option{i}_{k}" for i in (1, 2, 3)
+                               for k in ("picked", "reached_fraction", "mean_duration"))),
+                    timing=("seconds", "pretraining_seconds"),
+                    curves=(("episode", "episode_return"),), description=pinball_task.__doc__),
 }
 
 

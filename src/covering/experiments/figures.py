@@ -1,0 +1,78 @@
+"""Figure 4a-d of the paper, from the files of one `pinball` dco run (never from a live run).
+
+    a: states visited by 10 random walks without options;
+    b: the first option's termination set (shaded) and one trajectory of the option;
+    c: states visited by 5 walks without options and 5 with the first option;
+    d: the same as b for each later option;
+and, per option, the learned f over (x, y) at zero velocity.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from covering.io import CheckpointError
+
+
+def _load(run_dir: Path, name: str) -> np.ndarray:
+    path = run_dir / "figure4" / f"{name}.npy"
+    if not path.is_file():
+        raise CheckpointError(f"{path} is missing: Figure 4 needs a dco run of the pinball task")
+    return np.load(path, allow_pickle=False)
+
+
+def figure4(run_dir: str | Path, out_dir: str | Path) -> list[Path]:
+    """Write figure4.png (a-d) and figure4_f.png (f of each option) for one run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from covering.io import read_json
+    from covering.plots import (
+        plot_function,
+        plot_termination_set,
+        plot_visitation,
+        save_figure,
+    )
+    from covering.saved_options import load_options
+
+    run_dir, out_dir = Path(run_dir), Path(out_dir)
+    env = read_json(run_dir / "config.json")["config"]["env"]
+    options, _ = load_options(run_dir / "options", env=env)
+    summary = read_json(run_dir / "summary.json")["metrics"]
+    n = len(options)
+    fig = Figure(figsize=(3.2 * (2 + n), 3.4))
+    axes = fig.subplots(1, 2 + n)
+    plot_visitation(_load(run_dir, "walks_without_options"), env, axes[0])
+    axes[0].set_title(f"(a) 10 walks, no options\ncoverage "
+                      f"{summary['coverage_without_options']:.2f}", fontsize=9)
+    plot_visitation(_load(run_dir, "walks_with_first_option"), env, axes[2])
+    axes[2].set_title(f"(c) 5 walks + 5 with option 1\ncoverage "
+                      f"{summary['coverage_with_first_option']:.2f}", fontsize=9)
+    panels = [axes[1], *axes[3:]]
+    for i, (option, ax) in enumerate(zip(options, panels, strict=True)):
+        plot_termination_set(lambda s, o=option: o.termination(s), env, ax)
+        path = _load(run_dir, f"option_{i}_trajectory")
+        ax.plot(path[:, 0], path[:, 1], color="tab:blue", linewidth=1.2, zorder=3)
+        ax.set_title(f"({'b' if i == 0 else 'd'}) option {i + 1}: termination set\n"
+                     f"and its trajectory from the start ({len(path) - 1} steps)", fontsize=9)
+    fig.tight_layout()
+    paths = [save_figure(fig, out_dir / "figure4.png")]
+    fig = Figure(figsize=(3.6 * n, 3.2))
+    axes = np.atleast_1d(fig.subplots(1, n))
+    for i, (option, ax) in enumerate(zip(options, axes, strict=True)):
+        plot_function(_option_f(run_dir, i), env, ax)
+        ax.set_title(f"f of option {i + 1} at zero velocity\n(threshold "
+                     f"{option.threshold:.3f})", fontsize=9)
+    fig.tight_layout()
+    paths.append(save_figure(fig, out_dir / "figure4_f.png"))
+    return paths
+
+
+def _option_f(run_dir: Path, i: int):
+    from covering.eigenfunction import Eigenfunction
+
+    return Eigenfunction.load(run_dir / "options" / f"option-{i}")

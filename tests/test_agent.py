@@ -1,0 +1,96 @@
+"""The hierarchical agent: option termination is not episode termination, a time limit
+bootstraps, the goal does not, and options are only available in their initiation sets."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+from gymnasium.wrappers import TimeLimit
+
+from covering.agent import HierarchicalAgent, run_episode, run_option
+from covering.config import QConfig
+from covering.features import FourierBasis
+from covering.options import Option
+
+GAMMA = 0.99
+
+
+class Corridor(gym.Env):
+    """Positions 0..5 on a line; 0 left, 1 right; -1 a step, +10 on reaching 5 (terminated)."""
+
+    observation_space = spaces.Box(0.0, 5.0, (1,), np.float64)
+    action_space = spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x = 0.0
+        return np.array([self.x]), {}
+
+    def step(self, action):
+        self.x = float(np.clip(self.x + (1 if action == 1 else -1), 0, 5))
+        terminated = self.x == 5
+        return np.array([self.x]), 10.0 if terminated else -1.0, terminated, False, {}
+
+
+def go_right_until(limit: float) -> Option:
+    """An option that walks right and terminates where x >= limit (initiates elsewhere)."""
+    return Option(initiation=lambda obs: obs[:, 0] < limit,
+                  termination=lambda obs: obs[:, 0] >= limit,
+                  policy=lambda obs: np.ones(len(obs), dtype=np.int64), threshold=limit)
+
+
+def agent_that_picks_the_option(option: Option) -> HierarchicalAgent:
+    basis = FourierBasis([0.0], [5.0], order=0)   # one constant feature: Q(s, a) = w_a
+    agent = HierarchicalAgent(basis, 2, (option,), QConfig(epsilon=0.0, gamma=GAMMA))
+    agent.q.weights[:] = [[0.0], [0.0], [1.0]]
+    return agent
+
+
+def test_reaching_the_termination_set_ends_the_option_not_the_episode():
+    env = TimeLimit(Corridor(), max_episode_steps=100)
+    obs, _ = env.reset()
+    next_obs, discounted, total, tau, terminated, truncated, reached = run_option(
+        env, go_right_until(3.0), obs, GAMMA)
+    assert reached and not terminated and not truncated
+    assert next_obs[0] == 3.0 and tau == 3 and total == -3.0
+    assert discounted == pytest.approx(-(1 + GAMMA + GAMMA**2))
+
+
+def test_truncation_keeps_the_bootstrap():
+    env = TimeLimit(Corridor(), max_episode_steps=2)
+    agent = agent_that_picks_the_option(go_right_until(4.0))
+    result = run_episode(env, agent, np.random.default_rng(0))
+    assert result.steps == 2 and not result.terminated and result.decisions == 1
+    # the option ran 2 steps (R = -1 - gamma), cut by the time limit in x = 2, where the
+    # option is still available: target = R + gamma^2 max(0, 0, 1)
+    target = -1 - GAMMA + GAMMA**2 * 1.0
+    assert agent.q.weights[2, 0] == pytest.approx(1.0 + 0.1 * (target - 1.0))
+    assert agent.records[0].picked == 1 and agent.records[0].reached == 0
+
+
+def test_the_goal_does_not_bootstrap():
+    env = TimeLimit(Corridor(), max_episode_steps=100)
+    agent = agent_that_picks_the_option(go_right_until(9.0))   # never terminates before the goal
+    result = run_episode(env, agent, np.random.default_rng(0))
+    assert result.terminated and result.steps == 5 and result.episode_return == 6.0
+    target = -(1 + GAMMA + GAMMA**2 + GAMMA**3) + GAMMA**4 * 10.0
+    assert agent.q.weights[2, 0] == pytest.approx(1.0 + 0.1 * (target - 1.0))
+
+
+def test_options_are_available_only_in_their_initiation_set():
+    agent = agent_that_picks_the_option(go_right_until(3.0))
+    np.testing.assert_array_equal(agent.available(np.array([1.0])), [True, True, True])
+    np.testing.assert_array_equal(agent.available(np.array([3.0])), [True, True, False])
+
+
+def test_option_summary():
+    env = TimeLimit(Corridor(), max_episode_steps=100)
+    agent = agent_that_picks_the_option(go_right_until(3.0))
+    run_episode(env, agent, np.random.default_rng(0), learn=False)
+    summary = agent.option_summary()[0]
+    record = agent.records[0]
+    # the option is picked whenever available (Q = 1 > 0) and always reaches x = 3: the first
+    # run takes 3 steps, later ones 1 (after a random primitive step back to x = 2)
+    assert summary["picked"] >= 1 and summary["reached_fraction"] == 1.0
+    assert record.steps == 3 + (record.picked - 1)
+    assert summary["mean_duration"] == record.steps / record.picked

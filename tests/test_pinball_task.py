@@ -1,0 +1,84 @@
+"""The pinball task end to end on a tiny budget: every method runs, a dco run saves its
+options and Figure 4 data, the figures are drawn from those files, and one seed gives one
+result."""
+
+import json
+
+import pytest
+
+from covering.cli import main
+from covering.experiments import Sweep, load_results, run_sweep
+from covering.experiments.experiment import agent_table, first_dco_run
+from covering.experiments.figures import figure4
+from covering.saved_options import load_options
+
+TINY = {"episodes": 3, "max_steps": 200,
+        "discovery": {"trajectories": 4, "trajectory_length": 150, "passes": 2},
+        "eigen": {"train_steps": 30, "batch_size": 64, "hidden": [8]}, "q": {"order": 2}}
+AGENTS = [{"label": "flat", "method": "flat", "options": 0},
+          {"label": "base-pretrained", "method": "base-pretrained", "options": 1},
+          {"label": "dco-2", "method": "dco", "options": 2}]
+
+
+@pytest.fixture(scope="module")
+def sweep_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pinball") / "sweep"
+    sweep = Sweep(name="pinball-tiny", task="pinball", seeds=(0,), base=TINY,
+                  axes={"agent": AGENTS}, report={"compare": "agent:flat"})
+    outcome = run_sweep(sweep, out, backend="serial", progress=False)
+    assert outcome.failed == {}
+    return out
+
+
+def test_every_method_learns_for_the_episodes(sweep_dir):
+    results = load_results(sweep_dir)
+    assert len(results.runs) == 3
+    for run in results.runs:
+        rows = (run["dir"] / "metrics.csv").read_text().splitlines()
+        assert rows[0] == "episode,episode_return,steps,goal" and len(rows) == 1 + 3
+        metrics = run["metrics"]
+        assert -0.2 - 1e-9 <= metrics["mean_return"] <= 10
+    dco = next(r for r in results.runs if r["labels"]["agent"] == "dco-2")
+    assert dco["metrics"]["option1_picked"] >= 0 and len(dco["metrics"]["thresholds"]) == 2
+    assert 0 < dco["metrics"]["coverage_without_options"] <= 1
+    assert "| dco-2 |" in agent_table(sweep_dir)
+
+
+def test_dco_run_saves_loadable_options_and_figure4(sweep_dir, tmp_path):
+    run_dir = first_dco_run(sweep_dir, "dco-2")
+    options, meta = load_options(run_dir / "options", env="pinball_medium_gp1")
+    assert len(options) == 2 and meta["basis"]["order"] == 2
+    paths = figure4(run_dir, tmp_path)
+    assert [p.name for p in paths] == ["figure4.png", "figure4_f.png"]
+    assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_one_seed_one_result(sweep_dir, tmp_path):
+    sweep = Sweep(name="again", task="pinball", seeds=(0,), base=TINY,
+                  axes={"agent": AGENTS[2:]})
+    run_sweep(sweep, tmp_path / "again", backend="serial", progress=False)
+    (again,) = load_results(tmp_path / "again").runs
+    first = next(r for r in load_results(sweep_dir).runs if r["run_id"] == again["run_id"])
+    assert again["metrics"] == first["metrics"]
+    assert (again["dir"] / "metrics.csv").read_text() == (first["dir"] / "metrics.csv").read_text()
+
+
+def test_cli_discover_saves_options(tmp_path, capsys):
+    out = tmp_path / "options"
+    assert main(["discover", "--options", "1", "--trajectories", "3", "--trajectory-length",
+                 "100", "--train-steps", "20", "--hidden", "8", "--order", "2", "--passes", "1",
+                 "--out", str(out), "--no-progress"]) == 0
+    meta = json.loads((out / "options.json").read_text())
+    assert meta["env"] == "pinball_medium_gp1" and len(meta["options"]) == 1
+    assert "1 options saved" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["discover", "--options", "0", "--out", "x"], "--options must be at least 1"),
+    (["discover", "--k", "120", "--out", "x"], "percentile k must be in [0, 100]"),
+    (["discover", "--eta", "-1", "--out", "x"], "eta must be a positive number"),
+])
+def test_cli_discover_errors(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("covering: error:") and message in err
