@@ -15,8 +15,7 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/covering sweep eigen-benchmark-quick --out runs/eigen-benchmark-quick --resume
-	$(VENV)/bin/covering report runs/eigen-benchmark-quick
+	$(VENV)/bin/covering experiment pinball-offline --out runs
 
 test: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"

@@ -106,3 +106,22 @@ def test_bundled_specs_expand():
     assert len(runs) == 6 * 3 * 5
     with pytest.raises(ConfigError):
         with_values(EigenRunConfig(), {"obs": "pixels"})
+
+
+def test_an_axis_of_tables_varies_fields_together():
+    sweep = Sweep(name="agents", task="pinball", seeds=(0,), axes={"agent": [
+        {"label": "flat", "method": "flat", "options": 0},
+        {"label": "dco-2-toward", "method": "dco", "options": 2, "discovery.orient": "toward"}]})
+    flat, dco = expand(sweep)
+    assert flat.labels == {"agent": "flat"} and flat.config.method == "flat"
+    assert dco.config.options == 2 and dco.config.discovery.orient == "toward"
+    assert dco.run_id.startswith("dco-2-toward_s0_")
+    with pytest.raises(SpecError, match="table without a label"):
+        expand(Sweep(name="x", task="pinball", axes={"agent": [{"method": "flat"}]}))
+
+
+def test_bundled_pinball_specs():
+    assert len(expand(load_sweep("pinball-offline"))) == 6 * 5
+    k_runs = expand(load_sweep("pinball-k"))
+    assert sorted({r.config.discovery.k for r in k_runs}) == [5.0, 10.0, 30.0, 50.0]
+    assert all(r.config.options == 3 and r.config.method == "dco" for r in k_runs)

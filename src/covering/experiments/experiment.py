@@ -79,8 +79,6 @@ def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",
                    backend: str = "local", workers: int | None = None,
                    progress: bool = True) -> tuple[str, Path]:
     """Run (or resume) the experiment's sweeps; write reports, figures and a summary."""
-    from covering.experiments.figures import figure4
-
     if name not in EXPERIMENTS:
         raise ValueError(f"unknown experiment {name!r}: choose {', '.join(EXPERIMENTS)}")
     out = Path(out)
@@ -105,10 +103,9 @@ def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",
                          f"![learning curves]({spec}/plots/episode_return_vs_episode.png)", ""]
             run_dir = first_dco_run(out / spec)
             if run_dir is not None:
-                paths = figure4(run_dir, out / spec / "plots")
-                sections += [f"Figure 4 from run `{run_dir.name}`:", ""]
-                sections += [f"![{p.stem}]({p.relative_to(out)})" for p in paths]
-                sections.append("")
+                sections += [f"Figure 4 from run `{run_dir.name}`:", "",
+                             f"![figure4]({spec}/plots/figure4.png)",
+                             f"![figure4_f]({spec}/plots/figure4_f.png)", ""]
     text = "\n".join(sections)
     path = out / f"{name}{'' if full else '-quick'}.md"
     atomic_write_text(path, text)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from covering.envs.pinball.config import load_config
 from covering.io import CheckpointError
 
 
@@ -57,8 +58,10 @@ def figure4(run_dir: str | Path, out_dir: str | Path) -> list[Path]:
         plot_termination_set(lambda s, o=option: o.termination(s), env, ax)
         path = _load(run_dir, f"option_{i}_trajectory")
         ax.plot(path[:, 0], path[:, 1], color="tab:blue", linewidth=1.2, zorder=3)
-        ax.set_title(f"({'b' if i == 0 else 'd'}) option {i + 1}: termination set\n"
-                     f"and its trajectory from the start ({len(path) - 1} steps)", fontsize=9)
+        share = termination_share(option, load_config(env))
+        ax.set_title(f"({'b' if i == 0 else 'd'}) option {i + 1}: termination set "
+                     f"({share:.0%} of the map)\nand its trajectory from the start "
+                     f"({len(path) - 1} steps)", fontsize=9)
     fig.tight_layout()
     paths = [save_figure(fig, out_dir / "figure4.png")]
     fig = Figure(figsize=(3.6 * n, 3.2))
@@ -70,6 +73,15 @@ def figure4(run_dir: str | Path, out_dir: str | Path) -> list[Path]:
     fig.tight_layout()
     paths.append(save_figure(fig, out_dir / "figure4_f.png"))
     return paths
+
+
+def termination_share(option, config, resolution: int = 100) -> float:
+    """Fraction of the free (x, y) map, at zero velocity, inside the option's termination set."""
+    from covering.plots import map_states
+
+    states = map_states(resolution)
+    free = ~config.inside_obstacle(states)
+    return float(option.termination(states[free]).mean())
 
 
 def _option_f(run_dir: Path, i: int):

@@ -114,3 +114,12 @@ def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
     for i, record in enumerate(agent.option_summary()):
         summary.update({f"option{i + 1}_{k}": v for k, v in record.items()})
     return summary
+
+
+def pinball_figures(root, folder) -> list:
+    """Figure 4a-d from the first dco-3 run of a sweep (or the first run that saved options)."""
+    from covering.experiments.experiment import first_dco_run
+    from covering.experiments.figures import figure4
+
+    run_dir = first_dco_run(root)
+    return [] if run_dir is None else figure4(run_dir, folder)

@@ -216,7 +216,7 @@ def markdown(results: Results, *, compare: tuple[str, str] | None = None,
             out += ["", f"## Timing: {metric} (depends on the machine and its load)", "",
                     _metric_table(results, "timing", metric)]
     if plots:
-        out += ["", "## Learning curves", ""]
+        out += ["", "## Figures", ""]
         base = relative_to or results.root
         out += [f"![{p.stem}]({os.path.relpath(p, base)})" for p in plots]
     if results.failed:
@@ -318,8 +318,12 @@ def write_report(root: str | Path, *, compare: str | None = None, out: str | Pat
     smooth = smooth or int(settings.get("smooth", 1))
     out = Path(out) if out else results.root / "report.md"
     curves = [tuple(c) for c in get_task(results.sweep["task"]).curves]
-    plots = plot_curves(results, curves, Path(plots_dir) if plots_dir else results.root / "plots",
-                        compare=comparison, smooth=smooth) if curves else []
+    folder = Path(plots_dir) if plots_dir else results.root / "plots"
+    task = get_task(results.sweep["task"])
+    plots = plot_curves(results, curves, folder, compare=comparison, smooth=smooth) \
+        if curves else []
+    if task.figures is not None:
+        plots += task.figures(results.root, folder)
     text = markdown(results, compare=comparison, include_timing=include_timing, plots=plots,
                     relative_to=out.parent)
     atomic_write_text(out, text)

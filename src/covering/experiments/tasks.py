@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from covering.config import EigenRunConfig, PinballRunConfig
-from covering.experiments.pinball import pinball_task
+from covering.experiments.pinball import pinball_figures, pinball_task
 
 
 @dataclass(frozen=True)
@@ -21,7 +21,8 @@ class Task:
     """A runnable experiment unit. `key` is the summary metric shown as each run finishes,
     `metrics` the summary metrics `covering report` tabulates (default: every numeric one;
     the rest stay in summary.json), `timing` those that depend on the machine (reported
-    apart), and `curves` the (x, y) columns of metrics.csv that it plots."""
+    apart), `curves` the (x, y) columns of metrics.csv that it plots, and `figures` draws any
+    task-specific figures from the result files."""
 
     name: str
     config: type
@@ -31,6 +32,7 @@ class Task:
     metrics: tuple[str, ...] = ()
     timing: tuple[str, ...] = ()
     curves: tuple[tuple[str, str], ...] = ()
+    figures: Callable | None = None   # (results dir, plots folder) -> PNG paths, from files
     description: str = field(default="", compare=False)
 
 
@@ -85,7 +87,8 @@ TASKS: dict[str, Task] = {
                              *(f"option{i}_{k}" for i in (1, 2, 3)
                                for k in ("picked", "reached_fraction", "mean_duration"))),
                     timing=("seconds", "pretraining_seconds"),
-                    curves=(("episode", "episode_return"),), description=pinball_task.__doc__),
+                    curves=(("episode", "episode_return"),), figures=pinball_figures,
+                    description=pinball_task.__doc__),
 }
 
 
