@@ -82,3 +82,26 @@ def test_cli_discover_errors(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("covering: error:") and message in err
+
+
+def test_experiment_writes_tables_figures_and_summary(tmp_path, monkeypatch, capsys):
+    from covering.experiments import experiment
+
+    spec = tmp_path / "tiny.py"
+    spec.write_text("from covering.experiments import Sweep\n"
+                    f"SWEEP = Sweep(name='tiny-offline', task='pinball', seeds=(0,), base={TINY!r},"
+                    f" axes={{'agent': {AGENTS!r}}}, report={{'compare': 'agent:flat'}})\n")
+    k_spec = tmp_path / "tiny_k.py"
+    k_spec.write_text("from covering.experiments import Sweep\n"
+                      f"SWEEP = Sweep(name='tiny-k', task='pinball', seeds=(0,), base={TINY!r} | "
+                      "{'method': 'dco', 'options': 1}, axes={'discovery.k': [5.0, 30.0]})\n")
+    monkeypatch.setitem(experiment.EXPERIMENTS, "pinball-offline",
+                        experiment.Experiment(quick=(str(spec),), full=(str(spec), str(k_spec))))
+    assert main(["experiment", "pinball-offline", "--full", "--out", str(tmp_path / "runs"),
+                 "--backend", "serial", "--no-progress"]) == 0
+    text = (tmp_path / "runs" / "pinball-offline.md").read_text()
+    assert "| dco-2 |" in text and "| 30 |" in text and "3.22 ± 4.54" in text
+    plots = tmp_path / "runs" / "tiny-offline" / "plots"
+    assert {p.name for p in plots.iterdir()} == {"episode_return_vs_episode.png",
+                                                 "figure4.png", "figure4_f.png"}
+    assert "report written to" in capsys.readouterr().out

@@ -84,8 +84,9 @@ def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",
     out = Path(out)
     specs = EXPERIMENTS[name].full if full else EXPERIMENTS[name].quick
     sections = [f"# {name}{'' if full else ' (reduced budget)'}", ""]
-    for spec in specs:
-        sweep = load_sweep(spec)
+    for spec_name in specs:
+        sweep = load_sweep(spec_name)
+        spec = sweep.name
         started = time.perf_counter()
         outcome = run_sweep(sweep, out / spec, backend=backend, workers=workers, resume=True,
                             progress=progress)

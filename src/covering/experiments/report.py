@@ -263,7 +263,7 @@ def plot_curves(results: Results, curves: list[tuple[str, str]], folder: Path, *
 
     axes = _axes(results)
     line_axis = compare[0] if compare else None
-    panel_axes = [a for a in axes if a != line_axis]
+    panel_axes = [a for a in axes if a != line_axis] if line_axis else []
     grouped = groups(results)
     panels: dict[tuple, list[tuple]] = {}
     for key in grouped:
