@@ -45,6 +45,24 @@ def reached(grid, option, cells) -> tuple[int, int]:
     return ok, starts.size
 
 
+def step_stability() -> None:
+    """Largest |weight| after 20 passes over 1000 random transitions in Pinball's 4-d box
+    (order 3, 256 features, random rewards), with and without the normalised step."""
+    from covering.learners.qlearning import LinearQ
+
+    basis = FourierBasis([0, 0, -3, -3], [1, 1, 3, 3], order=3)
+    print("\n| step | max abs weight after 20 passes |\n|---|---:|")
+    for normalised in (True, False):
+        rng = np.random.default_rng(0)
+        phi = basis(rng.uniform([0, 0, -3, -3], [1, 1, 3, 3], size=(1000, 4)))
+        q = LinearQ(basis, 5, QConfig(normalised=normalised))
+        with np.errstate(all="ignore"):
+            q.fit_offline(phi[:-1], rng.integers(5, size=999), rng.normal(size=999), phi[1:],
+                          np.zeros(999, dtype=bool), 20, rng)
+        name = "normalised" if normalised else "plain alpha / norm(c)"
+        print(f"| {name} | {np.abs(q.weights).max():.4g} |")
+
+
 def main() -> None:
     print("| map | gamma | normalised | order | cells that reach the termination set |")
     print("|---|---:|---|---:|---:|")
@@ -63,6 +81,7 @@ def main() -> None:
                                              rng=np.random.default_rng(0))
                     ok, total = reached(grid, option, cells)
                     print(f"| {name} | {gamma} | {normalised} | {order} | {ok}/{total} |")
+    step_stability()
 
 
 if __name__ == "__main__":
