@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -86,7 +87,9 @@ def welch(a, b) -> tuple[float, float]:
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.size < 2 or b.size < 2 or (a.std() == 0 and b.std() == 0):
         return math.nan, math.nan
-    result = stats.ttest_ind(a, b, equal_var=False)
+    with warnings.catch_warnings():  # near-identical samples: scipy warns, the numbers stand
+        warnings.simplefilter("ignore", RuntimeWarning)
+        result = stats.ttest_ind(a, b, equal_var=False)
     return float(result.statistic), float(result.pvalue)
 
 
