@@ -26,3 +26,17 @@ def test_exact_covering_options_lower_fourroom_cover_time_by_15_percent():
 def test_first_option_raises_coverage_by_005(name, steps):
     result = run_coverage(load_map(name), n_options=1, steps=steps, seeds=5)
     assert result["coverage_with"] >= result["coverage_without"] + 0.05
+
+
+@pytest.mark.slow
+def test_pinball_options_reach_their_termination_sets_at_a_reduced_budget(tmp_path):
+    """One option from 30 trajectories: the agent's runs of it end in its termination set."""
+    from covering.experiments import Sweep, load_results, run_sweep
+
+    sweep = Sweep(name="slow-pinball", task="pinball", seeds=(0,),
+                  base={"method": "dco", "options": 1, "episodes": 20,
+                        "discovery": {"trajectories": 30}, "eigen": {"train_steps": 1500}})
+    run_sweep(sweep, tmp_path / "out", backend="serial", progress=False)
+    (run,) = load_results(tmp_path / "out").runs
+    assert run["metrics"]["option1_picked"] > 10
+    assert run["metrics"]["option1_reached_fraction"] > 0.8
