@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from covering.cli import main
-from covering.experiments import StoreError, Sweep, expand, load_results, run_sweep
+from covering.experiments import StoreError, Sweep, expand, load_results, load_sweep, run_sweep
 from covering.experiments.report import markdown
 from covering.experiments.store import ResultsStore
 
@@ -163,3 +163,27 @@ def test_cli_errors_are_one_line(argv, message, capsys, tmp_path, monkeypatch):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("covering: error:") and message in err and "\n" not in err
+
+
+def test_ctrl_c_stops_local_workers_at_once_and_resume_finishes(tmp_path):
+    spec = tmp_path / "interrupted.toml"
+    spec.write_text('name = "interrupted"\ntask = "eigen"\nseeds = [0, 1]\n'
+                    '[base]\nsample = { transitions = 1000, walk_length = 20 }\n'
+                    'eigen = { train_steps = 3000, batch_size = 32, hidden = [8] }\n')
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "covering.cli", "sweep", str(spec), "--out", str(out),
+         "--workers", "2", "--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list((out / ".partial").glob("*/log.txt")):
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    interrupted = time.monotonic()
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and time.monotonic() - interrupted < 10
+    assert "interrupted; finished runs are kept" in err.decode()
+    assert "Traceback" not in err.decode()
+    outcome = run_sweep(load_sweep(spec), out, backend="serial", resume=True,
+                        progress=False)
+    assert outcome.total == 2 and len(outcome.finished) + outcome.skipped == 2

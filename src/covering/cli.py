@@ -238,6 +238,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.command in ("sweep", "report", "experiment", "discover"):
             return run_experiment_command(args)
         result = run(args)
+    except KeyboardInterrupt:
+        where = f" in {args.out}" if getattr(args, "out", None) else ""
+        print(f"covering: interrupted; finished runs are kept{where}, and `covering sweep ... "
+              "--resume` runs the rest", file=sys.stderr)
+        return 130
     except (ValueError, RuntimeError, DatasetError, CheckpointError, OSError) as err:
         # ConfigError and MapError are ValueErrors: all user-facing, one line each.
         print(f"covering: error: {err}", file=sys.stderr)

@@ -62,7 +62,9 @@ def _thread_env():
 
 
 def _local(jobs: list[tuple], workers: int, address: str | None) -> Iterator[dict]:
-    with _thread_env(), ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+    with _thread_env():
+        pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
+    try:
         futures = {pool.submit(execute_run, *job): job for job in jobs}
         for future in as_completed(futures):
             try:
@@ -70,6 +72,14 @@ def _local(jobs: list[tuple], workers: int, address: str | None) -> Iterator[dic
             except BrokenProcessPool as err:  # a worker died (killed, out of memory)
                 yield {"run_id": futures[future][3], "ok": False,
                        "error": f"worker process died: {err}"}
+    except BaseException:
+        # Ctrl-C or an error in the sweep: stop the workers now instead of letting every
+        # queued run finish; their unfinished runs stay in .partial for --resume.
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
 
 
 def _ray(jobs: list[tuple], workers: int, address: str | None) -> Iterator[dict]:
