@@ -187,3 +187,18 @@ def test_ctrl_c_stops_local_workers_at_once_and_resume_finishes(tmp_path):
     outcome = run_sweep(load_sweep(spec), out, backend="serial", resume=True,
                         progress=False)
     assert outcome.total == 2 and len(outcome.finished) + outcome.skipped == 2
+
+
+def test_a_damaged_summary_is_reported_and_rerun(serial_run, tmp_path):
+    import shutil
+
+    out = tmp_path / "damaged"
+    shutil.copytree(serial_run, out)
+    victim = expand(tiny_sweep())[0].run_id
+    (out / victim / "summary.json").write_text("{truncated")
+    results = load_results(out)
+    assert [f["run_id"] for f in results.failed] == [victim]
+    assert "damaged" in results.failed[0]["error"]
+    outcome = run_sweep(tiny_sweep(), out, backend="serial", resume=True, progress=False)
+    assert outcome.finished == [victim] and outcome.skipped == 7
+    assert snapshot(out) == snapshot(serial_run)

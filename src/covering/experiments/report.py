@@ -51,7 +51,8 @@ def load_results(root: str | Path) -> Results:
             config = read_json(run_dir / "config.json") if (run_dir / "config.json").is_file() \
                 else {"labels": {}, "seed": None}
             lines = (run_dir / "traceback.txt").read_text().strip().splitlines() \
-                if (run_dir / "traceback.txt").is_file() else ["no traceback.txt"]
+                if (run_dir / "traceback.txt").is_file() else \
+                ["summary.json is damaged: rerun with --resume"]
             failed.append({"run_id": rid, "labels": config["labels"], "seed": config["seed"],
                            "error": lines[-1]})
         else:

@@ -31,7 +31,7 @@ from pathlib import Path
 from covering import __version__
 from covering.config import from_dict
 from covering.experiments.tasks import RunContext, get_task
-from covering.io import atomic_write_json, atomic_write_text, read_json
+from covering.io import CheckpointError, atomic_write_json, atomic_write_text, read_json
 
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
               "NUMBA_NUM_THREADS": "1"}
@@ -42,7 +42,11 @@ class StoreError(ValueError):
 
 
 def is_complete(run_dir: Path) -> bool:
-    return (run_dir / "summary.json").is_file()
+    """A run is complete when its summary.json exists and parses (a damaged one is rerun)."""
+    try:
+        return isinstance(read_json(run_dir / "summary.json"), dict)
+    except CheckpointError:
+        return False
 
 
 class ResultsStore:
