@@ -125,3 +125,14 @@ def test_bundled_pinball_specs():
     k_runs = expand(load_sweep("pinball-k"))
     assert sorted({r.config.discovery.k for r in k_runs}) == [5.0, 10.0, 30.0, 50.0]
     assert all(r.config.options == 3 and r.config.method == "dco" for r in k_runs)
+
+
+def test_exclude_skips_points_of_the_axes():
+    sweep = Sweep(name="x", task="eigen", seeds=(0, 1),
+                  axes={"map": ["fourroom", "GridRoom-16"], "eigen.objective": ["gdo", "allo"]},
+                  exclude=({"map": "GridRoom-16", "eigen.objective": "allo"},))
+    points = {(r.labels["map"], r.labels["eigen.objective"]) for r in expand(sweep)}
+    assert points == {("fourroom", "gdo"), ("fourroom", "allo"), ("GridRoom-16", "gdo")}
+    with pytest.raises(SpecError, match="exclude entries"):
+        Sweep(name="x", task="eigen", axes={"map": ["a"]}, exclude=({"nope": 1},))
+    assert len(expand(load_sweep("eigen-ablation"))) == (3 * 4 - 2) * 3

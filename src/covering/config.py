@@ -164,6 +164,25 @@ class EigenRunConfig:
 
 
 @dataclass(frozen=True)
+class CoverageRunConfig:
+    """One seed of the Figure 4 protocol on a grid (the `coverage` task, `covering coverage`):
+    discover options, then compare cells visited by walks without and with them."""
+
+    map: str = arg("fourroom", "a bundled map name or a path to a map file")
+    options: int = arg(1, "options to discover")
+    steps: int = arg(100, "steps per walk")
+    walks: int = arg(10, "walks per measurement")
+    discovery: DiscoveryConfig = arg(DiscoveryConfig(), "how the behaviour samples H")
+    eigen: EigenConfig = arg(EigenConfig(), "how f is learned")
+    option: OptionConfig = arg(OptionConfig(), "how an option is built from f")
+
+    def __post_init__(self):
+        _require(self.options >= 1, f"options must be at least 1, got {self.options}")
+        _require(self.steps >= 1 and self.walks >= 2,
+                 f"steps must be positive and walks at least 2, got {self.steps}, {self.walks}")
+
+
+@dataclass(frozen=True)
 class PinballDiscoveryConfig:
     """Offline discovery in Pinball (the paper's Section 4.1 and Appendix A.1)."""
 

@@ -13,6 +13,7 @@ A spec is written in Python (a file that defines `SWEEP = Sweep(...)`) or in TOM
     [report]                             # optional: what `covering report` compares
     compare = "eigen.objective:gdo"      # Welch t-test of each value against gdo
 
+`exclude = [{ map = "GridRoom-64", "eigen.objective" = "allo" }]` skips points of the axes.
 An axis whose values are tables varies several fields together; each table has a `label`:
 
     agent = [{ label = "flat", method = "flat", options = 0 },
@@ -51,6 +52,7 @@ class Sweep:
     seeds: tuple[int, ...] = (0,)
     base: object = field(default_factory=dict)
     axes: dict = field(default_factory=dict)
+    exclude: tuple = ()   # points of the axes to skip: tables of axis -> label
     report: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -62,6 +64,11 @@ class Sweep:
                 isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
             raise SpecError(f"seeds must be distinct non-negative integers, got {list(seeds)}")
         object.__setattr__(self, "seeds", seeds)
+        object.__setattr__(self, "exclude", tuple(self.exclude))
+        for entry in self.exclude:
+            if not isinstance(entry, dict) or not entry or not set(entry) <= set(self.axes):
+                raise SpecError(f"exclude entries must be tables of axis = value over the axes "
+                                f"{', '.join(self.axes)}, got {entry!r}")
         for axis, values in self.axes.items():
             if axis == "seed":
                 raise SpecError("vary seeds with `seeds`, not an axis named seed")
@@ -140,6 +147,9 @@ def expand(sweep: Sweep) -> list[Run]:
             else:
                 labels[axis] = value
                 fields[axis] = value
+        if any(all(str(labels[a]) == str(v) for a, v in entry.items())
+               for entry in sweep.exclude):
+            continue
         try:
             config = with_values(base, fields)
         except ConfigError as err:
@@ -162,7 +172,7 @@ def bundled_specs() -> list[str]:
 
 
 def sweep_from_dict(data: dict, origin: str) -> Sweep:
-    known = {"name", "task", "seeds", "base", "axes", "report"}
+    known = {"name", "task", "seeds", "base", "axes", "exclude", "report"}
     unknown = set(data) - known
     if unknown:
         raise SpecError(f"{origin}: unknown keys {', '.join(sorted(unknown))} "
@@ -210,4 +220,5 @@ def sweep_to_dict(sweep: Sweep) -> dict:
     return {"name": sweep.name, "task": sweep.task, "seeds": list(sweep.seeds),
             "base": to_dict(base_config(sweep)),
             "axes": {k: list(v) for k, v in sweep.axes.items()}, "axis_order": list(sweep.axes),
+            "exclude": list(sweep.exclude),
             "report": dict(sweep.report)}

@@ -12,7 +12,7 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from covering.config import EigenRunConfig, PinballRunConfig
+from covering.config import CoverageRunConfig, EigenRunConfig, PinballRunConfig
 from covering.experiments.pinball import pinball_figures, pinball_task
 
 
@@ -75,11 +75,28 @@ def eigen_task(config: EigenRunConfig, seed: int, ctx: RunContext) -> dict:
             "steps": result["steps"], "seconds": result["seconds"]}
 
 
+def coverage_task(config: CoverageRunConfig, seed: int, ctx: RunContext) -> dict:
+    """Figure 4 protocol on a grid for one seed: fraction of free cells visited by walks
+    without options and by half as many without plus half with the discovered options."""
+    from covering.commands import run_coverage
+    from covering.envs import load_map
+
+    result = run_coverage(load_map(config.map), n_options=config.options, steps=config.steps,
+                          seeds=1, seed=seed, walks=config.walks, eigen=config.eigen,
+                          option=config.option, discovery=config.discovery)
+    without, with_options = result["per_seed_without"][0], result["per_seed_with"][0]
+    ctx.log(f"coverage {without:.3f} without options, {with_options:.3f} with")
+    return {"coverage_without": without, "coverage_with": with_options,
+            "coverage_gain": with_options - without}
+
+
 TASKS: dict[str, Task] = {
     "eigen": Task("eigen", EigenRunConfig, eigen_task, columns=("step", "loss"), key="cosine",
                   metrics=("cosine", "cosine_v2_v3"), timing=("seconds",),
                   curves=(("step", "loss"),),
                   description=eigen_task.__doc__),
+    "coverage": Task("coverage", CoverageRunConfig, coverage_task, columns=(),
+                     key="coverage_gain", description=coverage_task.__doc__),
     "pinball": Task("pinball", PinballRunConfig, pinball_task,
                     columns=("episode", "episode_return", "steps", "goal"), key="mean_return",
                     metrics=("mean_return", "final_return", "goal_rate",
