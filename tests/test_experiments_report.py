@@ -35,3 +35,19 @@ def test_welch_hand_computed():
     assert 0.2 < p < 0.35
     assert all(math.isnan(v) for v in welch([1.0], [2.0, 3.0]))
     assert all(math.isnan(v) for v in welch([1.0, 1.0], [2.0, 2.0]))
+
+
+def test_compare_is_checked_against_the_axis_values(tmp_path):
+    from covering.experiments import Sweep, run_sweep
+    from covering.experiments.report import load_results, parse_compare
+
+    sweep = Sweep(name="c", task="coverage", seeds=(0,), axes={"walks": [2, 3]},
+                  base={"discovery": {"trajectories": 1, "trajectory_length": 20},
+                        "eigen": {"train_steps": 5, "hidden": [4], "batch_size": 16}})
+    run_sweep(sweep, tmp_path / "c", backend="serial", progress=False)
+    results = load_results(tmp_path / "c")
+    assert parse_compare("walks:3.0", results) == ("walks", "3")   # numbers match numerically
+    with pytest.raises(ValueError, match="baseline '4' is not a value of walks"):
+        parse_compare("walks:4", results)
+    with pytest.raises(ValueError, match="must be AXIS:BASELINE"):
+        parse_compare("steps:3", results)

@@ -202,3 +202,39 @@ def test_a_damaged_summary_is_reported_and_rerun(serial_run, tmp_path):
     outcome = run_sweep(tiny_sweep(), out, backend="serial", resume=True, progress=False)
     assert outcome.finished == [victim] and outcome.skipped == 7
     assert snapshot(out) == snapshot(serial_run)
+
+
+# --- tasks defined outside the package (module:attribute) -------------------------------------
+
+def _numpy_task(config, seed, ctx):
+    import numpy as np
+
+    for step in range(3):
+        ctx.record(step=np.int64(step), loss=np.float64(0.5) / (step + 1))
+    if config.map == "raise-late":
+        return ["not", "a", "dict"]
+    return {"cosine": np.float64(0.25), "states": np.int64(7), "curve": np.arange(2)}
+
+
+def _make_numpy_task():
+    from covering.config import EigenRunConfig
+    from covering.experiments import Task
+
+    return Task("numpy", EigenRunConfig, _numpy_task, columns=("step", "loss"), key="cosine",
+                curves=(("step", "loss"),))
+
+
+NUMPY_TASK = _make_numpy_task()
+
+
+def test_numpy_values_and_bad_returns_from_a_users_task(tmp_path):
+    sweep = Sweep(name="user", task="test_experiments_runner:NUMPY_TASK", seeds=(0,),
+                  axes={"map": ["fine", "raise-late"]})
+    outcome = run_sweep(sweep, tmp_path / "user", backend="serial", progress=False)
+    assert len(outcome.finished) == 1 and len(outcome.failed) == 1
+    (error,) = outcome.failed.values()
+    assert "returned list, not a dict" in error
+    (run,) = load_results(tmp_path / "user").runs
+    assert run["metrics"] == {"cosine": 0.25, "states": 7, "curve": [0, 1]}
+    assert (run["dir"] / "metrics.csv").read_text() == (
+        "step,loss\n0,0.5\n1,0.25\n2,0.16666666666666666\n")

@@ -73,11 +73,22 @@ def test_nested_config_round_trip():
     (dict(name="x", task="eigen", axes={"eigen.eta": [-1.0]}), "eta must be a positive"),
     (dict(name="x", task="eigen", base={"nope": 1}), "base field 'nope'"),
     (dict(name="x", task="eigen", axes={"map": []}), "must list at least one value"),
-    (dict(name="x", task="eigen", axes={"map": ["a", "a"]}), "same run"),
+    (dict(name="x", task="eigen", axes={"map": ["a", "a"]}), "repeats a value"),
+    (dict(name="x", task="eigen", axes={"map": ["a"]}, exclude=({"map": "b"},)),
+     "matches no point"),
+    (dict(name="x", task="eigen", axes={"eigen.train_steps": [2.5]}), "must be an integer"),
 ])
 def test_bad_specs_fail_clearly(sweep, message):
     with pytest.raises((SpecError, ValueError), match=message):
         expand(Sweep(**sweep))
+
+
+def test_a_nested_table_keeps_the_base_fields_it_does_not_name():
+    sweep = Sweep(name="x", task="pinball", base={"discovery": {"trajectories": 30}},
+                  axes={"agent": [{"label": "a", "discovery": {"k": 5.0}}]})
+    (run,) = expand(sweep)
+    assert run.config.discovery.trajectories == 30 and run.config.discovery.k == 5.0
+    assert run.config.eigen.eta == 1.0   # PinballRunConfig's own default, not EigenConfig's
 
 
 @pytest.mark.parametrize("seeds", [(), (0, 0), (-1,), (1.5,)])

@@ -250,7 +250,7 @@ def to_dict(config) -> dict:
         elif isinstance(value, tuple):
             value = list(value)
         elif isinstance(value, float) and math.isinf(value):
-            value = "inf"
+            value = "inf" if value > 0 else "-inf"
         out[f.name] = value
     return out
 
@@ -273,15 +273,37 @@ def from_dict(cls, data: dict):
             value = from_dict(kind, value)
         elif isinstance(value, list):
             value = tuple(value)
-        elif value == "inf":
-            value = math.inf
+        elif value in ("inf", "-inf"):
+            value = math.inf if value == "inf" else -math.inf
         elif kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
+        elif kind is int and isinstance(value, float) and value.is_integer():
+            value = int(value)
+        if kind is bool and not isinstance(value, bool):
+            raise ConfigError(f"{cls.__name__}.{name} must be true or false, got {value!r}")
+        if kind is int and (isinstance(value, bool) or not isinstance(value, int)):
+            raise ConfigError(f"{cls.__name__}.{name} must be an integer, got {value!r}")
+        if kind is float and (isinstance(value, bool) or not isinstance(value, float)):
+            raise ConfigError(f"{cls.__name__}.{name} must be a number, got {value!r}")
+        if kind is str and not isinstance(value, str):
+            raise ConfigError(f"{cls.__name__}.{name} must be a string, got {value!r}")
         kwargs[name] = value
     try:
         return cls(**kwargs)
     except TypeError as err:  # a value of the wrong type that validation could not compare
         raise ConfigError(f"{cls.__name__}: {err}") from None
+
+
+def merge_fields(into: dict, overrides: dict, where: str = "") -> dict:
+    """`into` (a `to_dict` result) with nested `overrides` applied; unknown fields fail."""
+    out = dict(into)
+    for key, value in overrides.items():
+        if key not in out:
+            raise ConfigError(f"{where + key!r} is not a field (fields there: "
+                              f"{', '.join(sorted(out))})")
+        out[key] = merge_fields(out[key], value, f"{where}{key}.") \
+            if isinstance(value, dict) and isinstance(out[key], dict) else value
+    return out
 
 
 def with_values(config, values: dict):
@@ -298,5 +320,7 @@ def with_values(config, values: dict):
         if parts[-1] not in node:
             raise ConfigError(f"{path!r} is not a field of {type(config).__name__} "
                               f"(fields there: {', '.join(sorted(node))})")
+        if isinstance(value, dict) and isinstance(node[parts[-1]], dict):
+            value = merge_fields(node[parts[-1]], value, f"{path}.")  # keep the fields not named
         node[parts[-1]] = value
     return from_dict(type(config), data)

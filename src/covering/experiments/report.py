@@ -21,8 +21,9 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from covering.experiments.spec import same_value
 from covering.experiments.store import StoreError, is_complete
-from covering.io import atomic_write_text, read_json
+from covering.io import CheckpointError, atomic_write_text, read_json
 
 BOOTSTRAP_RESAMPLES = 10_000
 
@@ -118,14 +119,23 @@ def groups(results: Results) -> dict[tuple, list[dict]]:
                                                                          strict=True)]))
 
 
-def parse_compare(compare: str | None, axes: list[str]) -> tuple[str, str] | None:
+def parse_compare(compare: str | None, results: Results) -> tuple[str, str] | None:
+    """AXIS:BASELINE checked against the sweep; the baseline is returned as the axis spells it."""
     if not compare:
         return None
-    axis, sep, baseline = compare.rpartition(":")
-    if not sep or axis not in axes:
+    axes = _axes(results)
+    axis = next((a for a in sorted(axes, key=len, reverse=True)
+                 if compare.startswith(a + ":")), None)
+    if axis is None:
         raise ValueError(f"--compare {compare!r} must be AXIS:BASELINE with AXIS one of "
                          f"{', '.join(axes) or '(this sweep has no axes)'}")
-    return axis, baseline
+    baseline = compare[len(axis) + 1:]
+    values = [str(v) for v in _values(results.sweep["axes"][axis])]
+    match = next((v for v in values if same_value(v, baseline)), None)
+    if match is None:
+        raise ValueError(f"--compare baseline {baseline!r} is not a value of {axis} "
+                         f"(values: {', '.join(values)})")
+    return axis, match
 
 
 # -- Markdown ----------------------------------------------------------------------------------
@@ -241,8 +251,8 @@ def read_metrics(run_dir: Path) -> dict[str, np.ndarray]:
 
 
 def mean_curve(runs: list[dict], x: str, y: str, smooth: int = 1):
-    """x, mean and std of y over seeds, cut to the shortest run, after a moving average of
-    `smooth` points."""
+    """x, mean and sample std (ddof 1, as in the tables; 0 for one seed) of y over seeds, cut
+    to the shortest run, after a moving average of `smooth` points."""
     curves = [read_metrics(r["dir"]) for r in runs]
     curves = [c for c in curves if c]
     if not curves:
@@ -255,7 +265,8 @@ def mean_curve(runs: list[dict], x: str, y: str, smooth: int = 1):
         xs = curves[0][x][smooth - 1:length]
     else:
         xs = curves[0][x][:length]
-    return xs, ys.mean(axis=0), ys.std(axis=0)
+    std = ys.std(axis=0, ddof=1) if len(ys) > 1 else np.zeros(ys.shape[1])
+    return xs, ys.mean(axis=0), std
 
 
 def plot_curves(results: Results, curves: list[tuple[str, str]], folder: Path, *,
@@ -318,7 +329,7 @@ def write_report(root: str | Path, *, compare: str | None = None, out: str | Pat
     if not results.runs:
         raise StoreError(f"{results.root} has no complete run yet: run the sweep first")
     settings = results.sweep.get("report", {})
-    comparison = parse_compare(compare or settings.get("compare"), _axes(results))
+    comparison = parse_compare(compare or settings.get("compare"), results)
     smooth = smooth or int(settings.get("smooth", 1))
     out = Path(out) if out else results.root / "report.md"
     curves = [tuple(c) for c in get_task(results.sweep["task"]).curves]
@@ -327,7 +338,10 @@ def write_report(root: str | Path, *, compare: str | None = None, out: str | Pat
     plots = plot_curves(results, curves, folder, compare=comparison, smooth=smooth) \
         if curves else []
     if task.figures is not None:
-        plots += task.figures(results.root, folder)
+        try:
+            plots += task.figures(results.root, folder)
+        except (CheckpointError, ValueError, OSError) as err:  # the tables still stand
+            warnings.warn(f"task figures skipped: {err}", stacklevel=2)
     text = markdown(results, compare=comparison, include_timing=include_timing, plots=plots,
                     relative_to=out.parent)
     atomic_write_text(out, text)

@@ -13,7 +13,6 @@ import contextlib
 import os
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -61,17 +60,20 @@ def _thread_env():
                 os.environ[key] = value
 
 
+def _failed(job: tuple, err: BaseException) -> dict:
+    return {"run_id": job[3], "ok": False, "error": f"{type(err).__name__}: {err}"}
+
+
 def _local(jobs: list[tuple], workers: int, address: str | None) -> Iterator[dict]:
-    with _thread_env():
+    with _thread_env():  # spawned workers start (at submit) with one thread for every library
         pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
-    try:
         futures = {pool.submit(execute_run, *job): job for job in jobs}
+    try:
         for future in as_completed(futures):
             try:
                 yield future.result()
-            except BrokenProcessPool as err:  # a worker died (killed, out of memory)
-                yield {"run_id": futures[future][3], "ok": False,
-                       "error": f"worker process died: {err}"}
+            except Exception as err:  # a worker died (killed, out of memory) or could not run
+                yield _failed(futures[future], err)
     except BaseException:
         # Ctrl-C or an error in the sweep: stop the workers now instead of letting every
         # queued run finish; their unfinished runs stay in .partial for --resume.
@@ -101,9 +103,12 @@ def _ray(jobs: list[tuple], workers: int, address: str | None) -> Iterator[dict]
             job = pending.pop(ready[0])
             try:
                 yield ray.get(ready[0])
-            except ray.exceptions.RayError as err:
-                yield {"run_id": job[3], "ok": False, "error": f"ray task failed: {err}"}
+            except Exception as err:  # a Ray task that failed or could not run
+                yield _failed(job, err)
     finally:
+        for ref in pending:  # on an interrupt, stop what is still queued on a shared cluster
+            with contextlib.suppress(Exception):
+                ray.cancel(ref, force=True)
         if started_here:
             ray.shutdown()
 
@@ -125,7 +130,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, backend: str = "local",
     """Run every run of `sweep` not yet complete in `out`; failures are kept and listed."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: choose {', '.join(BACKENDS)}")
-    workers = workers or os.cpu_count() or 1
+    workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
     if address is not None and backend != "ray":

@@ -19,8 +19,8 @@ An axis whose values are tables varies several fields together; each table has a
     agent = [{ label = "flat", method = "flat", options = 0 },
              { label = "dco-3", method = "dco", options = 3 }]
 
-Every run has an id derived from its task, resolved configuration and seed only, so the same
-spec always gives the same ids, and a run shared by two specs has one id.
+Every run has an id `<axis labels>_s<seed>_<hash>`, the hash taken over its task, resolved
+configuration and seed only, so the same spec always gives the same ids.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from covering.config import ConfigError, from_dict, to_dict, with_values
+from covering.config import ConfigError, from_dict, merge_fields, to_dict, with_values
 from covering.experiments.tasks import get_task
 
 
@@ -74,6 +74,9 @@ class Sweep:
                 raise SpecError("vary seeds with `seeds`, not an axis named seed")
             if not isinstance(values, list | tuple) or not values:
                 raise SpecError(f"axis {axis!r} must list at least one value, got {values!r}")
+            labels = [str(v.get("label")) if isinstance(v, dict) else str(v) for v in values]
+            if len(set(labels)) != len(labels):
+                raise SpecError(f"axis {axis!r} repeats a value or label: {labels}")
 
 
 @dataclass(frozen=True)
@@ -90,19 +93,6 @@ class Run:
         return to_dict(self.config)
 
 
-def _deep_merge(into: dict, overrides: dict, where: str = "") -> dict:
-    out = dict(into)
-    for key, value in overrides.items():
-        if key not in out:
-            raise SpecError(f"base field {where + key!r} is not a field of the task's config "
-                            f"(fields there: {', '.join(sorted(out))})")
-        if isinstance(value, dict) and isinstance(out[key], dict):
-            out[key] = _deep_merge(out[key], value, f"{where}{key}.")
-        else:
-            out[key] = value
-    return out
-
-
 def base_config(sweep: Sweep):
     """The task's config with the sweep's base applied."""
     cls = get_task(sweep.task).config
@@ -112,9 +102,9 @@ def base_config(sweep: Sweep):
         raise SpecError(f"base must be a {cls.__name__} or a table of its fields, "
                         f"got {type(sweep.base).__name__}")
     try:
-        return from_dict(cls, _deep_merge(to_dict(cls()), sweep.base))
+        return from_dict(cls, merge_fields(to_dict(cls()), sweep.base, ""))
     except ConfigError as err:
-        raise SpecError(f"sweep {sweep.name}: base: {err}") from None
+        raise SpecError(f"sweep {sweep.name}: base field {err}") from None
 
 
 def _slug(value) -> str:
@@ -134,7 +124,7 @@ def expand(sweep: Sweep) -> list[Run]:
     """Every run of the sweep: the product of the axes, times the seeds."""
     base = base_config(sweep)
     axes = list(sweep.axes)
-    runs, seen = [], set()
+    runs, seen, excluded = [], set(), set()
     for values in itertools.product(*(sweep.axes[a] for a in axes)):
         labels, fields = {}, {}
         for axis, value in zip(axes, values, strict=True):
@@ -147,8 +137,10 @@ def expand(sweep: Sweep) -> list[Run]:
             else:
                 labels[axis] = value
                 fields[axis] = value
-        if any(all(str(labels[a]) == str(v) for a, v in entry.items())
-               for entry in sweep.exclude):
+        hits = [i for i, entry in enumerate(sweep.exclude)
+                if all(same_value(str(labels[a]), str(v)) for a, v in entry.items())]
+        if hits:
+            excluded.update(hits)
             continue
         try:
             config = with_values(base, fields)
@@ -161,7 +153,21 @@ def expand(sweep: Sweep) -> list[Run]:
                                 f"({labels}, seed {seed}): remove the duplicate value")
             seen.add(rid)
             runs.append(Run(rid, sweep.task, config, seed, labels))
+    unused = [sweep.exclude[i] for i in range(len(sweep.exclude)) if i not in excluded]
+    if unused:
+        raise SpecError(f"sweep {sweep.name}: exclude {unused} matches no point of the axes: "
+                        "check the values")
     return runs
+
+
+def same_value(a: str, b: str) -> bool:
+    """Equal as text, or as numbers (so 30 names the axis value 30.0)."""
+    if a == b:
+        return True
+    try:
+        return float(a) == float(b)
+    except ValueError:
+        return False
 
 
 def bundled_specs() -> list[str]:

@@ -108,7 +108,7 @@ class ResultsStore:
         """Move a finished (or failed) run into place with one rename. A failed run whose
         worker died before it wrote anything gets a directory holding the error."""
         source, target = self.partial_dir(run_id), self.root / run_id
-        if not source.is_dir() and error is not None:
+        if error is not None and not (source / "traceback.txt").is_file():
             atomic_write_text(source / "traceback.txt", error + "\n")
         if not source.is_dir():
             raise StoreError(f"run {run_id} wrote no directory at {source}: with a Ray cluster "
@@ -124,7 +124,8 @@ def _write_metrics(path: Path, columns: tuple[str, ...], rows: list[dict]) -> No
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
     for row in rows:
-        writer.writerow([repr(row[c]) if isinstance(row[c], float) else row[c] for c in columns])
+        writer.writerow([repr(float(row[c])) if isinstance(row[c], float) else row[c]
+                         for c in columns])
     atomic_write_text(path, buffer.getvalue())
 
 
@@ -138,7 +139,6 @@ def execute_run(task_name: str, config_dict: dict, seed: int, run_id: str, label
 
     directory = Path(run_dir)
     directory.mkdir(parents=True, exist_ok=True)
-    task = get_task(task_name)
     atomic_write_json(directory / "config.json", {
         "run_id": run_id, "task": task_name, "seed": seed, "labels": labels,
         "config": config_dict, "version": __version__})
@@ -146,23 +146,40 @@ def execute_run(task_name: str, config_dict: dict, seed: int, run_id: str, label
     torch.set_num_threads(1)
     started = time.perf_counter()
     with open(directory / "log.txt", "w") as log:
-        ctx = RunContext(task.columns, log, directory)
         try:
+            task = get_task(task_name)
+            ctx = RunContext(task.columns, log, directory)
             metrics = task.run(from_dict(task.config, config_dict), seed, ctx)
+            if not isinstance(metrics, dict):
+                raise TypeError(f"task {task_name} returned {type(metrics).__name__}, not a dict "
+                                "of summary metrics")
+            seconds = time.perf_counter() - started
+            metrics = _plain(metrics)
+            timing = {k: metrics.pop(k) for k in task.timing if k in metrics}
+            _write_metrics(directory / "metrics.csv", task.columns, ctx.rows)
+            atomic_write_json(directory / "summary.json", {
+                "run_id": run_id, "seed": seed, "labels": labels, "metrics": metrics,
+                "timing": {**timing, "wall_seconds": seconds},
+                "finished": datetime.datetime.now().isoformat(timespec="seconds"),
+                "host": platform.node()})
         except Exception as err:  # kept with the run; the sweep goes on
             text = traceback.format_exc()
             log.write(text)
             atomic_write_text(directory / "traceback.txt", text)
+            (directory / "summary.json").unlink(missing_ok=True)
             error = f"{type(err).__name__}: {err}".splitlines()[0]
             return {"run_id": run_id, "ok": False, "error": error}
         finally:
             torch.set_num_threads(threads)
-    seconds = time.perf_counter() - started
-    _write_metrics(directory / "metrics.csv", task.columns, ctx.rows)
-    timing = {k: metrics.pop(k) for k in task.timing if k in metrics}
-    atomic_write_json(directory / "summary.json", {
-        "run_id": run_id, "seed": seed, "labels": labels, "metrics": metrics,
-        "timing": {**timing, "wall_seconds": seconds},
-        "finished": datetime.datetime.now().isoformat(timespec="seconds"),
-        "host": platform.node()})
     return {"run_id": run_id, "ok": True, "key": metrics.get(task.key), "seconds": seconds}
+
+
+def _plain(value):
+    """numpy scalars and arrays as Python numbers and lists, so any task's summary is JSON."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if hasattr(value, "tolist"):  # numpy scalar or array
+        return value.tolist()
+    return value
