@@ -31,3 +31,22 @@ def test_unknown_and_imported_tasks():
         get_task("covering.experiments.tasks:TASKS")
     with pytest.raises(ValueError, match="cannot be imported"):
         get_task("no.such.module:task")
+
+
+def test_cover_time_task_is_covering_cover_time_per_count(tmp_path):
+    from covering.commands import run_cover_time
+
+    sweep = Sweep(name="ct", task="cover-time", seeds=(0,),
+                  base={"map": "fourroom", "walks": 20, "max_steps": 5000},
+                  axes={"method": [{"label": "none", "method": "none", "options": []},
+                                   {"label": "covering", "method": "covering",
+                                    "options": [2, 4]}]})
+    run_sweep(sweep, tmp_path / "ct", backend="serial", progress=False)
+    runs = {r["labels"]["method"]: r for r in load_results(tmp_path / "ct").runs}
+    grid = load_map("fourroom")
+    for method, m in (("none", 0), ("covering", 2), ("covering", 4)):
+        direct = run_cover_time(grid, method=method, n_options=m, walks=20, max_steps=5000)
+        assert runs[method]["metrics"][f"cover_time_{m}"] == direct["cover_time_mean"]
+    rows = (runs["covering"]["dir"] / "metrics.csv").read_text().splitlines()
+    assert rows[0] == "options,cover_time_mean,ci_low,ci_high,censored,lambda2"
+    assert [r.split(",")[0] for r in rows[1:]] == ["2", "4"]

@@ -182,6 +182,34 @@ class CoverageRunConfig:
                  f"steps must be positive and walks at least 2, got {self.steps}, {self.walks}")
 
 
+COVER_TIME_METHODS = ("none", "covering", "dco")
+
+
+@dataclass(frozen=True)
+class CoverTimeRunConfig:
+    """Cover time of a uniformly random walk over primitives plus the first m options of a
+    method, for each m in `options` (the `cover-time` task, `covering cover-time`)."""
+
+    map: str = arg("fourroom", "a bundled map name or a path to a map file")
+    method: str = arg("dco", "none, exact tabular covering options, or deep covering options",
+                      choices=COVER_TIME_METHODS)
+    options: tuple[int, ...] = arg((1, 2, 4), "option counts m to measure (dco: the first m "
+                                              "of one discovery run; none: ignored)")
+    walks: int = arg(1000, "Monte Carlo walks per measurement")
+    max_steps: int = arg(60_000, "step cap per walk; walks that hit it are censored")
+    discovery: DiscoveryConfig = arg(DiscoveryConfig(start="uniform"), "dco: how H is sampled")
+    eigen: EigenConfig = arg(EigenConfig(), "dco: how f is learned")
+    option: OptionConfig = arg(OptionConfig(), "dco: how an option is built from f")
+
+    def __post_init__(self):
+        _require(self.method in COVER_TIME_METHODS,
+                 f"method must be one of {', '.join(COVER_TIME_METHODS)}, got {self.method!r}")
+        _require(self.method == "none" or (len(self.options) > 0 and min(self.options) >= 1),
+                 f"options must list counts >= 1, got {self.options}")
+        _require(self.walks >= 2 and self.max_steps >= 1,
+                 f"walks must be >= 2 and max_steps >= 1, got {self.walks}, {self.max_steps}")
+
+
 @dataclass(frozen=True)
 class PinballDiscoveryConfig:
     """Offline discovery in Pinball (the paper's Section 4.1 and Appendix A.1)."""

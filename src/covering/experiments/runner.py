@@ -121,7 +121,8 @@ def _line(outcome: dict, key: str) -> str:
         return f"FAILED {outcome['run_id']}: {outcome['error']}"
     value = outcome.get("key")
     shown = f"{value:.4g}" if isinstance(value, float) else value
-    return f"done   {outcome['run_id']}: {key} {shown} ({outcome['seconds']:.1f} s)"
+    metric = f": {key} {shown}" if key else ""
+    return f"done   {outcome['run_id']}{metric} ({outcome['seconds']:.1f} s)"
 
 
 def run_sweep(sweep: Sweep, out: str | Path, *, backend: str = "local",

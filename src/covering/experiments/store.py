@@ -171,7 +171,8 @@ def execute_run(task_name: str, config_dict: dict, seed: int, run_id: str, label
             return {"run_id": run_id, "ok": False, "error": error}
         finally:
             torch.set_num_threads(threads)
-    return {"run_id": run_id, "ok": True, "key": metrics.get(task.key), "seconds": seconds}
+    key = metrics.get(task.key) if task.key else None
+    return {"run_id": run_id, "ok": True, "key": key, "seconds": seconds}
 
 
 def _plain(value):

@@ -12,7 +12,12 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from covering.config import CoverageRunConfig, EigenRunConfig, PinballRunConfig
+from covering.config import (
+    CoverageRunConfig,
+    CoverTimeRunConfig,
+    EigenRunConfig,
+    PinballRunConfig,
+)
 from covering.experiments.pinball import pinball_figures, pinball_task
 
 
@@ -28,7 +33,7 @@ class Task:
     config: type
     run: Callable
     columns: tuple[str, ...]
-    key: str
+    key: str | None   # None: no single metric to show per finished run
     metrics: tuple[str, ...] = ()
     timing: tuple[str, ...] = ()
     curves: tuple[tuple[str, str], ...] = ()
@@ -90,6 +95,42 @@ def coverage_task(config: CoverageRunConfig, seed: int, ctx: RunContext) -> dict
             "coverage_gain": with_options - without}
 
 
+def cover_time_task(config: CoverTimeRunConfig, seed: int, ctx: RunContext) -> dict:
+    """Cover time with 0 options (none), exact covering options, or the first m deep covering
+    options of one discovery run, for each m; one row of metrics.csv per m."""
+    from covering.cover_time import cover_time
+    from covering.envs import load_map
+    from covering.grid_discovery import discover_grid_options
+    from covering.spectral import augmented_lambda2, covering_options
+
+    grid = load_map(config.map)
+    counts = (0,) if config.method == "none" else config.options
+    found = ()
+    if config.method == "dco":
+        found = discover_grid_options(grid, max(counts), eigen=config.eigen,
+                                      option=config.option, discovery=config.discovery,
+                                      seed=seed)
+    summary = {}
+    for m in counts:
+        if config.method == "dco":
+            options = tuple(d.option for d in found[:m])
+        else:
+            options = covering_options(grid, m).options if m else ()
+        measured = cover_time(grid, options, n_walks=config.walks, max_steps=config.max_steps,
+                              seed=seed)
+        lambda2 = augmented_lambda2(grid, options)
+        ctx.record(options=m, cover_time_mean=measured.mean, ci_low=measured.ci95[0],
+                   ci_high=measured.ci95[1], censored=measured.n_censored,
+                   lambda2=float("nan") if lambda2 is None else lambda2)
+        ctx.log(f"{m} options: cover time {measured.mean:.0f}, "
+                f"{measured.n_censored}/{measured.n_walks} censored")
+        summary[f"cover_time_{m}"] = measured.mean
+        summary[f"censored_{m}"] = measured.n_censored
+    if found:
+        summary["termination_fraction"] = [float(d.option.termination.mean()) for d in found]
+    return summary
+
+
 TASKS: dict[str, Task] = {
     "eigen": Task("eigen", EigenRunConfig, eigen_task, columns=("step", "loss"), key="cosine",
                   metrics=("cosine", "cosine_v2_v3"), timing=("seconds",),
@@ -97,6 +138,10 @@ TASKS: dict[str, Task] = {
                   description=eigen_task.__doc__),
     "coverage": Task("coverage", CoverageRunConfig, coverage_task, columns=(),
                      key="coverage_gain", description=coverage_task.__doc__),
+    "cover-time": Task("cover-time", CoverTimeRunConfig, cover_time_task,
+                       columns=("options", "cover_time_mean", "ci_low", "ci_high", "censored",
+                                "lambda2"),
+                       key=None, description=cover_time_task.__doc__),
     "pinball": Task("pinball", PinballRunConfig, pinball_task,
                     columns=("episode", "episode_return", "steps", "goal"), key="mean_return",
                     metrics=("mean_return", "final_return", "goal_rate",
