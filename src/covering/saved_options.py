@@ -70,9 +70,9 @@ def load_options(directory: str | Path, *, env: str) -> tuple[tuple[Option, ...]
             options.append(threshold_option(f, float(entry["threshold"]), policy,
                                             k=float(entry["k"]),
                                             inclusive=bool(entry["inclusive"])))
+    except CheckpointError:
+        raise
     except (KeyError, TypeError, ValueError) as err:
-        if isinstance(err, CheckpointError):
-            raise
         raise CheckpointError(f"{directory}/options.json is inconsistent ({err}): the files are "
                               "corrupted; discover the options again") from None
     return tuple(options), meta

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from covering.config import (
     CoverageRunConfig,
@@ -38,7 +38,6 @@ class Task:
     timing: tuple[str, ...] = ()
     curves: tuple[tuple[str, str], ...] = ()
     figures: Callable | None = None   # (results dir, plots folder) -> PNG paths, from files
-    description: str = field(default="", compare=False)
 
 
 class RunContext:
@@ -134,16 +133,14 @@ def cover_time_task(config: CoverTimeRunConfig, seed: int, ctx: RunContext) -> d
 TASKS: dict[str, Task] = {
     "eigen": Task("eigen", EigenRunConfig, eigen_task, columns=("step", "loss"), key="cosine",
                   metrics=("cosine", "cosine_v2_v3"), timing=("seconds",),
-                  curves=(("step", "loss"),),
-                  description=eigen_task.__doc__),
+                  curves=(("step", "loss"),)),
     "coverage": Task("coverage", CoverageRunConfig, coverage_task, columns=(),
                      key="coverage_gain",
-                     metrics=("coverage_without", "coverage_with", "coverage_gain"),
-                     description=coverage_task.__doc__),
+                     metrics=("coverage_without", "coverage_with", "coverage_gain")),
     "cover-time": Task("cover-time", CoverTimeRunConfig, cover_time_task,
                        columns=("options", "cover_time_mean", "ci_low", "ci_high", "censored",
                                 "lambda2"),
-                       key=None, description=cover_time_task.__doc__),
+                       key=None),
     "pinball": Task("pinball", PinballRunConfig, pinball_task,
                     columns=("episode", "episode_return", "steps", "goal"), key="mean_return",
                     metrics=("mean_return", "final_return", "goal_rate",
@@ -151,8 +148,7 @@ TASKS: dict[str, Task] = {
                              *(f"option{i}_{k}" for i in (1, 2, 3)
                                for k in ("picked", "reached_fraction", "mean_duration"))),
                     timing=("seconds", "pretraining_seconds"),
-                    curves=(("episode", "episode_return"),), figures=pinball_figures,
-                    description=pinball_task.__doc__),
+                    curves=(("episode", "episode_return"),), figures=pinball_figures),
 }
 
 

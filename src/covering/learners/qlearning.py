@@ -81,18 +81,8 @@ class LinearQ:
             raise ValueError(f"weights of shape {self.weights.shape} do not fit {n_actions} "
                              f"actions x {basis.n_features} features")
 
-    @property
-    def n_actions(self) -> int:
-        return self.weights.shape[0]
-
     def values(self, phi: np.ndarray) -> np.ndarray:
         return phi @ self.weights.T
-
-    def greedy(self, phi: np.ndarray, available: np.ndarray | None = None) -> int:
-        q = self.values(phi)
-        if available is not None:
-            q = np.where(available, q, -np.inf)
-        return int(np.argmax(q))
 
     def act(self, phi: np.ndarray, available: np.ndarray, rng: np.random.Generator,
             epsilon: float | None = None) -> int:
