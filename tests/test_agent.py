@@ -94,3 +94,16 @@ def test_option_summary():
     assert summary["picked"] >= 1 and summary["reached_fraction"] == 1.0
     assert record.steps == 3 + (record.picked - 1)
     assert summary["mean_duration"] == record.steps / record.picked
+
+
+def test_a_capped_option_stops_at_its_cap():
+    env = TimeLimit(Corridor(), max_episode_steps=100)
+    obs, _ = env.reset()
+    never = Option(initiation=lambda obs: np.ones(len(obs), bool),
+                   termination=lambda obs: np.zeros(len(obs), bool),
+                   policy=lambda obs: np.zeros(len(obs), dtype=np.int64), max_steps=7)
+    next_obs, discounted, total, tau, terminated, truncated, reached = run_option(
+        env, never, obs, GAMMA)
+    assert tau == 7 and not reached and not terminated and not truncated and total == -7.0
+    np.testing.assert_array_equal(never.stops(np.zeros((3, 1)), np.array([1, 7, 9])),
+                                  [False, True, True])

@@ -84,7 +84,7 @@ def tiny_options(pinball):
         f, _ = train_eigenfunction(data, EigenConfig(train_steps=30, batch_size=64, hidden=(8,),
                                                      eta=1.0), seed=i)
         option, f = build_option(data, f, 30, learner, start_obs=pinball.start_state[None],
-                                 rng=rng)
+                                 rng=rng, max_steps=50)
         found.append(DiscoveredOption(option, f, data.size, 0.0))
     return found, basis
 
@@ -98,8 +98,11 @@ def test_sampling_with_options_records_primitive_actions(pinball, tiny_options):
 
 def test_saved_options_round_trip_and_refusals(tmp_path, pinball, tiny_options):
     found, basis = tiny_options
-    save_options(tmp_path / "opts", found, env=pinball.name, basis=basis, q=QConfig(order=2))
+    policy = {"learner": "sgd", "reward": "pseudo", "gamma": 0.9, "order": 2}
+    save_options(tmp_path / "opts", found, env=pinball.name, basis=basis, policy=policy)
     options, meta = load_options(tmp_path / "opts", env=pinball.name)
+    assert meta["policy"] == policy   # the options' own discount, not the agent's
+    assert [o.max_steps for o in options] == [50, 50]
     states = np.random.default_rng(2).uniform([0, 0, -1, -1], [1, 1, 1, 1], size=(200, 4))
     for loaded, original in zip(options, (d.option for d in found), strict=True):
         np.testing.assert_array_equal(loaded.termination(states), original.termination(states))

@@ -238,3 +238,13 @@ def test_numpy_values_and_bad_returns_from_a_users_task(tmp_path):
     assert run["metrics"] == {"cosine": 0.25, "states": 7, "curve": [0, 1]}
     assert (run["dir"] / "metrics.csv").read_text() == (
         "step,loss\n0,0.5\n1,0.25\n2,0.16666666666666666\n")
+
+
+def test_runs_are_dispatched_in_blocks_of_five_seeds_point_by_point():
+    from covering.experiments.runner import dispatch_order
+
+    sweep = tiny_sweep(maps=("fourroom",), seeds=tuple(range(7)))
+    order = [(r.labels["eigen.objective"], r.seed) for r in dispatch_order(expand(sweep),
+                                                                            sweep.seeds)]
+    assert order == ([("gdo", s) for s in range(5)] + [("allo", s) for s in range(5)]
+                     + [("gdo", 5), ("gdo", 6), ("allo", 5), ("allo", 6)])

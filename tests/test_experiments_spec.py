@@ -132,10 +132,15 @@ def test_an_axis_of_tables_varies_fields_together():
 
 
 def test_bundled_pinball_specs():
-    assert len(expand(load_sweep("pinball-offline"))) == 6 * 5
+    assert len(expand(load_sweep("pinball-offline"))) == 6 * 20
     k_runs = expand(load_sweep("pinball-k"))
+    assert len(k_runs) == 4 * 20
     assert sorted({r.config.discovery.k for r in k_runs}) == [5.0, 10.0, 30.0, 50.0]
     assert all(r.config.options == 3 and r.config.method == "dco" for r in k_runs)
+    # the k = 30 point is pinball-offline's dco-3: one configuration, one run id
+    offline = {r.run_id.split("_", 1)[1] for r in expand(load_sweep("pinball-offline"))
+               if r.labels["agent"] == "dco-3"}
+    assert {r.run_id.split("_", 1)[1] for r in k_runs if r.config.discovery.k == 30} == offline
 
 
 def test_exclude_skips_points_of_the_axes():

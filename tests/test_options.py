@@ -23,6 +23,9 @@ from covering.learners.tabular import ObservationIndex, TabularQLearner
 from covering.options import (
     Option,
     build_option,
+    farther_needs_flip,
+    first_entry_steps,
+    goal_reward,
     needs_flip,
     percentile_threshold,
     pseudo_reward,
@@ -454,3 +457,35 @@ def test_orient_toward_keeps_the_start_below_the_median_and_bad_values_are_refus
         build_option(data, f, 30, RecordingLearner(), orient="sideways")
     with pytest.raises(ConfigError, match="orient must be"):
         OptionConfig(orient="up")
+
+
+def test_first_entry_steps_per_segment():
+    in_set = np.array([0, 0, 1, 0, 1, 1, 0, 0, 0], dtype=bool)
+    continues = np.array([1, 1, 1, 0, 1, 0, 1, 1, 0], dtype=bool)   # segments of 4, 2, 3
+    np.testing.assert_array_equal(first_entry_steps(in_set, continues), [2, 0, 3])
+
+
+def test_farthest_orientation_takes_the_set_the_walks_enter_later():
+    """Ten walks x = 0, 0.1, ..., 0.9 from x = 0: with f = x the k = 30 set is x < 0.3,
+    entered at step 0; with -f it is x > 0.6, entered at step 7. farthest flips f."""
+    x = np.tile(np.arange(10) / 10, 10)[:, None]
+    continues = np.tile(np.r_[np.ones(9, bool), False], 10)
+    data = Transitions(x, np.zeros(100, dtype=np.int64), x + 0.1, continues)
+    assert farther_needs_flip(x[:, 0], continues, 30) is True
+    assert farther_needs_flip(-x[:, 0], continues, 30) is False
+    learner = RecordingLearner()
+    option, f = build_option(data, ColumnEigenfunction(), 30, learner, orient="farthest",
+                             reward="goal")
+    assert f.sign == -1 and option.termination(np.array([[0.9]]))[0]
+    assert not option.termination(np.array([[0.0]]))[0]
+    # the goal reward is 1 exactly on the transitions that enter the set
+    call = learner.calls[0]
+    np.testing.assert_array_equal(call["reward"], goal_reward(call["terminal"]))
+    assert call["terminal"].any() and set(np.unique(call["reward"])) == {0.0, 1.0}
+
+
+def test_build_option_refuses_an_unknown_reward():
+    data = Transitions(np.zeros((4, 1)), np.zeros(4, np.int64), np.zeros((4, 1)),
+                       np.ones(4, bool))
+    with pytest.raises(ConfigError, match="reward must be one of"):
+        build_option(data, ColumnEigenfunction(), 30, RecordingLearner(), reward="bonus")

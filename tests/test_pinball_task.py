@@ -73,8 +73,22 @@ def test_cli_discover_saves_options(tmp_path, capsys):
     assert "1 options saved" in capsys.readouterr().out
 
 
+def test_cli_discover_json_reports_whether_the_options_work(tmp_path, capsys):
+    assert main(["discover", "--options", "2", "--k", "30", "--seed", "3", "--trajectories", "3",
+                 "--trajectory-length", "100", "--train-steps", "20", "--hidden", "8",
+                 "--order", "2", "--out", str(tmp_path / "o"), "--no-progress", "--json"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1   # the log goes to stderr, the JSON line alone to stdout
+    result = json.loads(out[0])
+    assert set(result) == {"reach_rate", "reach_steps_median", "near_goal_with",
+                           "near_goal_without", "coverage_with", "coverage_without", "seconds"}
+    assert len(result["reach_rate"]) == 2 and all(0 <= r <= 1 for r in result["reach_rate"])
+    assert 0 < result["coverage_without"] <= 1 and result["seconds"] > 0
+
+
 @pytest.mark.parametrize("argv, message", [
     (["discover", "--options", "0", "--out", "x"], "--options must be at least 1"),
+    (["discover", "--max-option-steps", "-1", "--out", "x"], "max_option_steps must be >= 0"),
     (["discover", "--k", "120", "--out", "x"], "percentile k must be in [0, 100]"),
     (["discover", "--eta", "-1", "--out", "x"], "eta must be a positive number"),
 ])

@@ -2,8 +2,9 @@
 
 Its action set in state s is the primitive actions plus every option whose initiation set
 holds s. A chosen option runs its policy, one primitive step at a time, until it reaches its
-termination set or the episode ends; the agent then makes one SMDP update with the option's
-discounted return R and duration tau (`covering.learners.qlearning.smdp_target`).
+termination set, runs for its duration cap (`Option.max_steps`), or the episode ends; the
+agent then makes one SMDP update with the option's discounted return R and duration tau
+(`covering.learners.qlearning.smdp_target`).
 - Reaching an option's termination set ends the option, not the episode.
 - Reaching the goal ends the episode: the target does not bootstrap.
 - A time limit truncates the episode: the target still bootstraps from s'.
@@ -67,11 +68,13 @@ class HierarchicalAgent:
 
 
 def run_option(env, option: Option, obs: np.ndarray, gamma: float):
-    """Run `option` from obs until its termination set, the goal or the time limit.
+    """Run `option` from obs until its termination set, its duration cap
+    (`option.max_steps`), the goal or the time limit.
 
     Returns (next_obs, discounted return, undiscounted return, tau, terminated, truncated,
     reached the termination set)."""
     discounted, total, tau = 0.0, 0.0, 0
+    cap = option.max_steps or np.inf
     while True:
         action = int(option.policy(obs[None])[0])
         obs, reward, terminated, truncated, _ = env.step(action)
@@ -79,7 +82,7 @@ def run_option(env, option: Option, obs: np.ndarray, gamma: float):
         total += reward
         tau += 1
         reached = bool(option.termination(obs[None])[0])
-        if reached or terminated or truncated:
+        if reached or terminated or truncated or tau >= cap:
             return obs, discounted, total, tau, terminated, truncated, reached
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 
 from covering.cliargs import add_config_args, build
 from covering.config import (
@@ -91,6 +92,11 @@ def make_parser() -> argparse.ArgumentParser:
                        help="Ray cluster address (--backend ray); without it, a local instance")
     sweep.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
                        help="a bar over runs and a line per finished run (default: on)")
+    sweep.add_argument("--cache", default=None, metavar="DIR",
+                       help="discovery cache shared by runs and sweeps (default: "
+                            "discovery-cache beside DIR)")
+    sweep.add_argument("--no-cache", action="store_true",
+                       help="compute every discovery afresh and store none")
 
     experiment = sub.add_parser("experiment", help="run the sweeps behind a result of the "
                                                    "paper, with reports and figures")
@@ -113,6 +119,11 @@ def make_parser() -> argparse.ArgumentParser:
     discover.add_argument("--out", required=True, metavar="DIR", help="where the options go")
     discover.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     discover.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    discover.add_argument("--json", action="store_true",
+                          help="end with one JSON line of diagnostics: reach_rate and "
+                               "reach_steps_median per option (20 tries from the start, 5%% "
+                               "random actions), near_goal_with/without and "
+                               "coverage_with/without (10 walks each), seconds")
     add_config_args(discover, PinballDiscoveryConfig, title="discovery")
     add_config_args(discover, EigenConfig, title="eigenfunction", defaults={"eta": 1.0})
     add_config_args(discover, QConfig, title="Fourier Q-learning")
@@ -135,23 +146,34 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def run_discover(args: argparse.Namespace) -> int:
-    from covering.discovery import discover_pinball_options, pinball_basis
+    import numpy as np
+
+    from covering.discovery import discover_pinball_options, pinball_basis, policy_record
     from covering.envs.pinball.config import load_config
+    from covering.option_diagnostics import option_diagnostics
     from covering.saved_options import save_options
 
     if args.options < 1:
         raise ValueError(f"--options must be at least 1, got {args.options}")
     config = load_config(args.env)
     q = build(QConfig, args)
+    discovery = build(PinballDiscoveryConfig, args)
+    started = time.perf_counter()
+    log = (lambda message: print(message, file=sys.stderr)) if args.json else print
     found = discover_pinball_options(
-        args.options, config=config, discovery=build(PinballDiscoveryConfig, args),
+        args.options, config=config, discovery=discovery,
         eigen=build(EigenConfig, args), q=q, seed=args.seed,
-        progress=sys.stderr.isatty() if args.progress is None else args.progress, log=print)
-    save_options(args.out, found, env=config.name, basis=pinball_basis(config, q.order), q=q,
-                 extra={"seed": args.seed,
-                        "discovery": to_dict(build(PinballDiscoveryConfig, args)),
+        progress=sys.stderr.isatty() if args.progress is None else args.progress, log=log)
+    save_options(args.out, found, env=config.name, basis=pinball_basis(config, q.order),
+                 policy=policy_record(discovery, q),
+                 extra={"seed": args.seed, "discovery": to_dict(discovery),
                         "eigen": to_dict(build(EigenConfig, args))})
-    print(f"{len(found)} options saved to {args.out}")
+    log(f"{len(found)} options saved to {args.out}")
+    if args.json:
+        result = option_diagnostics(config, tuple(d.option for d in found),
+                                    np.random.default_rng([args.seed, 17]))
+        result["seconds"] = time.perf_counter() - started
+        print(json.dumps(result))
     return 0
 
 
@@ -179,7 +201,8 @@ def run_experiment_command(args: argparse.Namespace) -> int:
         return 0
     outcome = run_sweep(load_sweep(args.spec), args.out, backend=args.backend,
                         workers=args.workers, resume=args.resume, address=args.address,
-                        progress=args.progress)
+                        progress=args.progress,
+                        cache=False if args.no_cache else (args.cache or True))
     print(f"{outcome.total} runs in {outcome.out}: {outcome.skipped} already done, "
           f"{len(outcome.finished)} finished now, {len(outcome.failed)} failed")
     for run_id, error in outcome.failed.items():

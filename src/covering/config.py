@@ -13,6 +13,7 @@ import typing
 from dataclasses import dataclass, field
 
 OBJECTIVES = ("gdo", "ggdo", "allo")
+ORIENTATIONS = ("away", "toward", "none", "farthest")   # covering.options.build_option
 
 
 def arg(default, help: str, **kwargs):
@@ -95,8 +96,9 @@ class OptionConfig:
                          "terminates (0-100)")
     orient: str = arg("away", "sign of f: away puts the termination set away from the "
                               "behaviour's start states (f at the starts above the median), "
-                              "toward the opposite, none keeps the sign training gave",
-                      choices=("away", "toward", "none"))
+                              "toward the opposite, none keeps the sign training gave, "
+                              "farthest takes the set the behaviour enters later",
+                      choices=ORIENTATIONS)
     gamma: float = arg(0.99, "discount of the option policy's Q-learning")
     alpha: float = arg(0.1, "step size of the option policy's tabular Q-learning")
     sweeps: int = arg(30, "passes of off-policy Q-learning over the dataset")
@@ -104,8 +106,8 @@ class OptionConfig:
     def __post_init__(self):
         _require(0 <= self.k <= 100 and math.isfinite(self.k),
                  f"percentile k must be in [0, 100], got {self.k}")
-        _require(self.orient in ("away", "toward", "none"),
-                 f"orient must be away, toward or none, got {self.orient!r}")
+        _require(self.orient in ORIENTATIONS,
+                 f"orient must be one of {', '.join(ORIENTATIONS)}, got {self.orient!r}")
         _require(0 <= self.gamma < 1, f"gamma must be in [0, 1), got {self.gamma}")
         _require(0 < self.alpha <= 1, f"alpha must be in (0, 1], got {self.alpha}")
         _require(self.sweeps > 0, f"sweeps must be positive, got {self.sweeps}")
@@ -210,6 +212,10 @@ class CoverTimeRunConfig:
                  f"walks must be >= 2 and max_steps >= 1, got {self.walks}, {self.max_steps}")
 
 
+OPTION_LEARNERS = ("fitted-q", "sgd")
+OPTION_REWARDS = ("goal", "pseudo")
+
+
 @dataclass(frozen=True)
 class PinballDiscoveryConfig:
     """Offline discovery in Pinball (the paper's Section 4.1 and Appendix A.1)."""
@@ -218,12 +224,27 @@ class PinballDiscoveryConfig:
     trajectory_length: int = arg(1000, "steps per trajectory")
     k: float = arg(30.0, "percentile of f below which an option terminates (0-100)")
     orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
-                              "or none", choices=("away", "toward", "none"))
-    passes: int = arg(10, "passes of off-policy Q-learning over the sampled transitions")
-    option_gamma: float = arg(0.9, "discount of the option policies' Q-learning. The pseudo-"
-                                   "reward f(s) - f(s') telescopes, so its action gap shrinks "
-                                   "with 1 - gamma: at the paper's 0.99 Fourier Q-learning "
-                                   "learns no useful policy (benchmarks/option_gamma.py)")
+                              "none, or farthest (the set the behaviour's trajectories enter "
+                              "later: away from the start and from earlier options' sets)",
+                      choices=ORIENTATIONS)
+    option_learner: str = arg("fitted-q", "how option policies are learned off-policy: "
+                                          "fitted-q (fitted Q-iteration, exact ridge least "
+                                          "squares over the Fourier basis) or sgd (one-step "
+                                          "Q-learning, `passes` sweeps)",
+                              choices=OPTION_LEARNERS)
+    option_reward: str = arg("goal", "reward of the option policies: goal (+1 on entering the "
+                                     "termination set, terminal there) or pseudo (the paper's "
+                                     "Algorithm 1 line 6, f(s) - f(s')); see "
+                                     "docs/results/option_learner.md", choices=OPTION_REWARDS)
+    option_gamma: float = arg(0.99, "discount of the option policies. With the pseudo-reward "
+                                    "use 0.9: it telescopes, so its action gap shrinks with "
+                                    "1 - gamma (docs/results/option_gamma.md), and fitted-q "
+                                    "on it diverges at 0.99")
+    ridge: float = arg(1e-3, "fitted-q: ridge of each action's least squares, times its "
+                             "sample count")
+    passes: int = arg(10, "sgd: passes of off-policy Q-learning over the sampled transitions")
+    max_option_steps: int = arg(200, "cap on one option run, in primitive steps, in "
+                                     "sampling, in the agent and in Figure 4 (0: no cap)")
 
     def __post_init__(self):
         _require(0 <= self.option_gamma < 1,
@@ -233,9 +254,24 @@ class PinballDiscoveryConfig:
                  f"trajectory_length must be positive, got {self.trajectory_length}")
         _require(0 <= self.k <= 100 and math.isfinite(self.k),
                  f"percentile k must be in [0, 100], got {self.k}")
-        _require(self.orient in ("away", "toward", "none"),
-                 f"orient must be away, toward or none, got {self.orient!r}")
+        _require(self.orient in ORIENTATIONS,
+                 f"orient must be one of {', '.join(ORIENTATIONS)}, got {self.orient!r}")
+        _require(self.option_learner in OPTION_LEARNERS,
+                 f"option_learner must be one of {', '.join(OPTION_LEARNERS)}, "
+                 f"got {self.option_learner!r}")
+        _require(self.option_reward in OPTION_REWARDS,
+                 f"option_reward must be one of {', '.join(OPTION_REWARDS)}, "
+                 f"got {self.option_reward!r}")
+        _require(self.ridge > 0 and math.isfinite(self.ridge),
+                 f"ridge must be a positive number, got {self.ridge}")
         _require(self.passes > 0, f"passes must be positive, got {self.passes}")
+        _require(self.max_option_steps >= 0,
+                 f"max_option_steps must be >= 0 (0: no cap), got {self.max_option_steps}")
+
+    @property
+    def option_cap(self) -> int | None:
+        """The duration cap of an option, None for none."""
+        return self.max_option_steps or None
 
 
 PINBALL_METHODS = ("flat", "base-pretrained", "dco")

@@ -3,46 +3,76 @@
 Per option, in one readable loop (`discover_pinball_options`):
 1. sample: trajectories from the fixed start, choosing uniformly at random among the primitive
    actions and the options found so far whose initiation set holds the state; a chosen option
-   runs until its termination set or the end of the trajectory (`sample_pinball`, all
-   trajectories stepped together in one physics call per step);
+   runs until its termination set, its duration cap or the end of the trajectory
+   (`sample_pinball`, all trajectories stepped together in one physics call per step);
 2. learn f on the sampled transitions (`covering.eigenfunction.train_eigenfunction`);
 3. build the option (Algorithm 1, `covering.options.build_option`): k-th percentile
-   termination set, complement initiation set, a Fourier Q-learning policy trained off-policy
-   on the pseudo-reward f(s) - f(s');
+   termination set, complement initiation set, and a policy over the Fourier basis learned
+   off-policy (`option_learner`: fitted Q-iteration on the goal reward by default, or the
+   paper's pseudo-reward f(s) - f(s'));
 4. add it and repeat.
+
+Option i draws its randomness from its own generator (seed, i), so with a `DiscoveryCache` an
+option, or the f it was built from, is computed once for every run that shares it, and a run
+that reads it from the cache gets the same numbers, bit for bit, as one that computes it.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from tqdm import tqdm
 
-from covering.config import EigenConfig, PinballDiscoveryConfig, QConfig
-from covering.eigenfunction import Eigenfunction, train_eigenfunction
+from covering.cache import DiscoveryCache, option_key
+from covering.config import EigenConfig, PinballDiscoveryConfig, QConfig, to_dict
+from covering.eigenfunction import train_eigenfunction
 from covering.envs.pinball.config import PinballConfig, load_config
 from covering.envs.pinball.env import observation_space
 from covering.envs.pinball.physics import N_ACTIONS, step_batch
 from covering.features import FourierBasis
+from covering.learners.fitted_q import FittedQPolicyLearner
 from covering.learners.qlearning import FourierPolicyLearner
-from covering.options import Option, build_option
+from covering.options import DiscoveredOption, Option, PolicyLearner, build_option
 from covering.types import Transitions
 
-
-@dataclass(frozen=True)
-class DiscoveredOption:
-    option: Option
-    eigenfunction: Eigenfunction   # oriented: the termination set is f < option.threshold
-    data_size: int                 # transitions f and the policy were learned from
-    seconds: float
+__all__ = ["DiscoveredOption", "discover_pinball_options", "sample_pinball"]
 
 
 def pinball_basis(config: PinballConfig, order: int) -> FourierBasis:
     space = observation_space(config)
     return FourierBasis(space.low, space.high, order)
+
+
+def option_learner(basis: FourierBasis, discovery: PinballDiscoveryConfig,
+                   q: QConfig) -> PolicyLearner:
+    """The option policy learner the discovery config names. The goal reward's values lie in
+    [0, 1], so fitted Q-iteration clips its targets there."""
+    if discovery.option_learner == "fitted-q":
+        bounds = (0.0, 1.0) if discovery.option_reward == "goal" else None
+        return FittedQPolicyLearner(basis, N_ACTIONS, gamma=discovery.option_gamma,
+                                    ridge=discovery.ridge, bounds=bounds)
+    return FourierPolicyLearner(basis, N_ACTIONS, dataclasses.replace(
+        q, gamma=discovery.option_gamma), discovery.passes)
+
+
+def policy_record(discovery: PinballDiscoveryConfig, q: QConfig) -> dict:
+    """How option policies were learned, as saved options record it."""
+    record = {"learner": discovery.option_learner, "reward": discovery.option_reward,
+              "gamma": discovery.option_gamma, "order": q.order}
+    if discovery.option_learner == "fitted-q":
+        record["ridge"] = discovery.ridge
+    else:
+        record.update(alpha=q.alpha, passes=discovery.passes, normalised=q.normalised)
+    return record
+
+
+def env_identity(config: PinballConfig) -> dict:
+    """Everything about a Pinball configuration that the physics reads, for cache keys."""
+    return {"name": config.name, "ball_radius": config.ball_radius,
+            "target": list(config.target), "starts": [list(s) for s in config.starts],
+            "polygons": [p.tolist() for p in config.polygons]}
 
 
 def sample_pinball(config: PinballConfig, options: tuple[Option, ...], trajectories: int,
@@ -54,6 +84,7 @@ def sample_pinball(config: PinballConfig, options: tuple[Option, ...], trajector
     geometry = config.geometry
     states = np.tile(config.start_state, (trajectories, 1))
     running = np.full(trajectories, -1)          # option being run, -1 for none
+    option_steps = np.zeros(trajectories, dtype=np.int64)   # steps of the run so far
     alive = np.ones(trajectories, dtype=bool)
     obs = np.full((trajectories, length, 4), np.nan)
     next_obs = np.full((trajectories, length, 4), np.nan)
@@ -70,6 +101,7 @@ def sample_pinball(config: PinballConfig, options: tuple[Option, ...], trajector
             choice = scores.argmax(axis=1)
             starts_option = idle & (choice >= N_ACTIONS)
             running[starts_option] = choice[starts_option] - N_ACTIONS
+            option_steps[starts_option] = 0
             primitive = np.where(idle & ~starts_option, choice, 0)
         else:
             primitive = np.zeros(trajectories, dtype=np.int64)
@@ -80,10 +112,12 @@ def sample_pinball(config: PinballConfig, options: tuple[Option, ...], trajector
         nxt, terminated = step_batch(states, primitive.astype(np.int64), geometry)
         obs[alive, t], next_obs[alive, t] = states[alive], nxt[alive]
         actions[alive, t], valid[alive, t] = primitive[alive], True
+        option_steps += 1
         for i, option in enumerate(options):
             mine = alive & (running == i)
             if mine.any():
-                running[np.flatnonzero(mine)[option.termination(nxt[mine])]] = -1
+                ended = option.stops(nxt[mine], option_steps[mine])
+                running[np.flatnonzero(mine)[ended]] = -1
         states = np.where(alive[:, None], nxt, states)
         alive &= ~terminated
         running[~alive] = -1
@@ -98,32 +132,80 @@ def sample_pinball(config: PinballConfig, options: tuple[Option, ...], trajector
     return data, positions
 
 
+def eigenfunction_parts(config: PinballConfig, discovery: PinballDiscoveryConfig,
+                        eigen: EigenConfig, seed: int, index: int, previous: str | None) -> dict:
+    """What the f of option `index` depends on: its cache key's parts. `previous` is the cache
+    key of the option before it (None for the first)."""
+    return {"env": env_identity(config), "trajectories": discovery.trajectories,
+            "trajectory_length": discovery.trajectory_length, "eigen": to_dict(eigen),
+            "seed": seed, "index": index, "previous": previous}
+
+
+def sample_and_learn_f(config: PinballConfig, options: tuple[Option, ...],
+                       discovery: PinballDiscoveryConfig, eigen: EigenConfig, seed: int,
+                       index: int, *, cache: DiscoveryCache | None = None,
+                       f_parts: dict | None = None, log=None, progress: bool = False):
+    """Steps 1 and 2 for option `index`, from its own generator: the behaviour's transitions
+    and f learned on them (read from `cache` under `f_parts` where it is there)."""
+    rng = np.random.default_rng([seed, 7, index])
+    data, _ = sample_pinball(config, options, discovery.trajectories,
+                             discovery.trajectory_length, rng)
+    f_seed = int(rng.integers(2**31))
+
+    def learn_f():
+        f, stats = train_eigenfunction(data, eigen, seed=f_seed, progress=progress)
+        if log is not None:
+            log(f"option {index + 1}: f learned in {stats['seconds']:.1f} s")
+        return f
+
+    return data, learn_f() if cache is None else cache.eigenfunction(f_parts, learn_f)
+
+
 def discover_pinball_options(n_options: int, *, config: PinballConfig | str = "pinball_medium_gp1",
                              discovery: PinballDiscoveryConfig = PinballDiscoveryConfig(),
                              eigen: EigenConfig = EigenConfig(eta=1.0),
                              q: QConfig = QConfig(), seed: int = 0, progress: bool = False,
-                             log=None) -> list[DiscoveredOption]:
-    """Discover `n_options` options one after another (the loop of the module docstring)."""
+                             log=None, cache: DiscoveryCache | None = None
+                             ) -> list[DiscoveredOption]:
+    """Discover `n_options` options one after another (the loop of the module docstring),
+    reading each from `cache`, and the f it needs, where an earlier run computed them."""
     config = load_config(config)
-    rng = np.random.default_rng([seed, 7])
+    log = log or (lambda message: None)
     basis = pinball_basis(config, q.order)
-    learner = FourierPolicyLearner(basis, N_ACTIONS, dataclasses.replace(
-        q, gamma=discovery.option_gamma), discovery.passes)
+    learner = option_learner(basis, discovery, q)
+    save_kwargs = {"basis": basis, "policy": policy_record(discovery, q)}
     found: list[DiscoveredOption] = []
+    previous = None   # the cache key of the option before this one: keys pin the whole chain
     for i in tqdm(range(n_options), desc="discover options", unit="option",
                   disable=not progress):
         started = time.perf_counter()
         options = tuple(d.option for d in found)
-        data, _ = sample_pinball(config, options, discovery.trajectories,
-                                 discovery.trajectory_length, rng)
-        f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)),
-                                       progress=progress)
-        option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
-                                 start_obs=config.start_state[None], rng=rng)
-        found.append(DiscoveredOption(option, f, data.size, time.perf_counter() - started))
-        if log is not None:
-            log(f"option {i + 1}: {data.size} transitions, f in {stats['seconds']:.1f} s, "
-                f"threshold {option.threshold:.4f}, {found[-1].seconds:.1f} s in all")
+        f_parts = eigenfunction_parts(config, discovery, eigen, seed, i, previous)
+        option_parts = {"f": f_parts, "discovery": to_dict(discovery), "q": to_dict(q)}
+
+        def build(i=i, options=options, f_parts=f_parts, started=started):
+            data, f = sample_and_learn_f(config, options, discovery, eigen, seed, i,
+                                         cache=cache, f_parts=f_parts, log=log,
+                                         progress=progress)
+            option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
+                                     start_obs=config.start_state[None],
+                                     rng=np.random.default_rng([seed, 8, i]),
+                                     reward=discovery.option_reward,
+                                     max_steps=discovery.option_cap)
+            fit = getattr(option.policy, "info", None) or {}
+            log(f"option {i + 1}: {data.size} transitions, threshold {option.threshold:.4f}, "
+                f"policy {fit}, {time.perf_counter() - started:.1f} s in all")
+            return DiscoveredOption(option, f, data.size, time.perf_counter() - started), \
+                save_kwargs
+
+        if cache is None:
+            found.append(build()[0])
+        else:
+            misses = cache.misses
+            found.append(cache.option(option_parts, config.name, build))
+            if cache.misses == misses:
+                log(f"option {i + 1}: read from the cache")
+        previous = option_key(option_parts)
     return found
 
 

@@ -8,7 +8,10 @@ Given transitions H and a learned eigenfunction f:
 
 The sign of f is arbitrary and the paper never says which end becomes the termination set. By
 default f is oriented so that the termination set lies away from the behaviour's start states
-(f at those starts above the median): see specs/algorithm.md, "Errata".
+(f at those starts above the median): see specs/algorithm.md, "Errata". `orient="farthest"`
+asks more of it: of the two candidate sets (the k-th percentile of f and of -f), the one the
+behaviour's trajectories enter later, by the median first-entry step. When the behaviour runs
+earlier options, their termination sets are entered early, so a new set there loses.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from typing import Protocol
 
 import numpy as np
 
-from covering.config import ConfigError
+from covering.config import ORIENTATIONS, ConfigError
 from covering.types import Transitions
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -54,6 +57,27 @@ class Option:
     inclusive: bool = False
     """True when the termination set is f <= beta' (ties at the minimum of f, see
     `build_option`)."""
+    max_steps: int | None = None
+    """Cap on one run's duration in primitive steps (None: no cap). An option that cannot
+    reach its termination set would otherwise hold the agent for the rest of the episode."""
+
+    def stops(self, next_obs: np.ndarray, steps: np.ndarray | int) -> np.ndarray:
+        """Where a run that has taken `steps` primitive steps and arrived in `next_obs` ends:
+        in the termination set, or at the duration cap."""
+        reached = np.asarray(self.termination(next_obs), dtype=bool)
+        if self.max_steps is None:
+            return reached
+        return reached | (np.asarray(steps) >= self.max_steps)
+
+
+@dataclass(frozen=True)
+class DiscoveredOption:
+    """An option with what it was built from."""
+
+    option: Option
+    eigenfunction: object          # oriented: the termination set is f < option.threshold
+    data_size: int                 # transitions f and the policy were learned from
+    seconds: float
 
 
 def percentile_threshold(values: np.ndarray, k: float) -> float:
@@ -86,26 +110,67 @@ def needs_flip(f_values: np.ndarray, f_at_starts: np.ndarray) -> bool:
     return float(np.mean(f_at_starts)) < float(np.median(f_values))
 
 
+def first_entry_steps(in_set: np.ndarray, continues: np.ndarray) -> np.ndarray:
+    """Per trajectory segment, the step at which its states first lie in the set; the
+    segment's length where they never do."""
+    first = np.ones(continues.shape[0], dtype=bool)
+    first[1:] = ~continues[:-1]
+    starts = np.flatnonzero(first)
+    ends = np.append(starts[1:], continues.shape[0])
+    steps = []
+    for start, end in zip(starts, ends, strict=True):
+        hits = np.flatnonzero(in_set[start:end])
+        steps.append(hits[0] if hits.size else end - start)
+    return np.asarray(steps, dtype=np.int64)
+
+
+def farther_needs_flip(f_values: np.ndarray, continues: np.ndarray, k: float) -> bool | None:
+    """True when the behaviour enters the k-th percentile set of -f later than that of f
+    (median first-entry step), False when earlier, None on a tie."""
+    kept = np.median(first_entry_steps(f_values < np.percentile(f_values, k), continues))
+    flipped = np.median(first_entry_steps(-f_values < np.percentile(-f_values, k), continues))
+    return None if kept == flipped else bool(flipped > kept)
+
+
+def goal_reward(terminal: np.ndarray) -> np.ndarray:
+    """+1 on the transition that enters the termination set, 0 elsewhere: with the option
+    ending there, Q(s, a) = gamma^(steps to the set), so the greedy policy takes the shortest
+    way in. Our alternative to line 6 (docs/results/option_learner.md)."""
+    return np.asarray(terminal, dtype=np.float64)
+
+
+OPTION_REWARDS = {"pseudo": "f(s) - f(s'), Algorithm 1 line 6", "goal": "+1 on entering the set"}
+
+
 def build_option(transitions: Transitions, eigenfunction, k: float,
                  policy_learner: PolicyLearner, *, orient: str = "away",
                  start_obs: np.ndarray | None = None,
-                 rng: np.random.Generator | None = None) -> tuple[Option, object]:
+                 rng: np.random.Generator | None = None, reward: str = "pseudo",
+                 max_steps: int | None = None) -> tuple[Option, object]:
     """Algorithm 1, lines 3-7. Returns the option and the (possibly flipped) eigenfunction.
 
     `eigenfunction` maps observations to f values and has `flipped()` (see
     `covering.eigenfunction.Eigenfunction`). `orient` is "away" (termination set away from
     the behaviour's start states, the default), "toward" (the opposite) or "none" (the sign
-    training gave). `start_obs` are those start states; by default the first state of every
-    trajectory segment of `transitions`.
+    training gave), or "farthest" (the candidate set the trajectories of `transitions` enter
+    later; "away" on a tie). `start_obs` are those start states; by default the first state of
+    every trajectory segment of `transitions`. `reward` is what the policy learns from: "pseudo"
+    (the paper's f(s) - f(s')) or "goal" (`goal_reward`); `max_steps` caps one run.
     """
-    if orient not in ("away", "toward", "none"):
-        raise ConfigError(f"orient must be away, toward or none, got {orient!r}")
+    if orient not in ORIENTATIONS:
+        raise ConfigError(f"orient must be one of {', '.join(ORIENTATIONS)}, got {orient!r}")
+    if reward not in OPTION_REWARDS:
+        raise ConfigError(f"reward must be one of {', '.join(OPTION_REWARDS)}, got {reward!r}")
     rng = rng if rng is not None else np.random.default_rng(0)
     f_s = eigenfunction(transitions.obs)
     if orient != "none":
         if start_obs is None:
             start_obs = transitions.obs[segment_starts(transitions)]
-        if needs_flip(f_s, eigenfunction(start_obs)) == (orient == "away"):
+        flip = farther_needs_flip(f_s, transitions.continues, k) if orient == "farthest" \
+            else None
+        if flip is None:
+            flip = needs_flip(f_s, eigenfunction(start_obs)) == (orient != "toward")
+        if flip:
             eigenfunction = eigenfunction.flipped()
             f_s = -f_s
     f_next = eigenfunction(transitions.next_obs)
@@ -117,15 +182,15 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     if inclusive:
         warnings.warn(f"no sampled state has f below its {k}th percentile (ties at the minimum); "
                       "the termination set is f <= beta' instead", stacklevel=2)
-    reward = pseudo_reward(f_s, f_next)
     terminal = f_next <= threshold if inclusive else f_next < threshold
-    policy = policy_learner.fit(transitions, reward, terminal, rng)
-    return threshold_option(eigenfunction, threshold, policy, k=k, inclusive=inclusive), \
-        eigenfunction
+    rewards = pseudo_reward(f_s, f_next) if reward == "pseudo" else goal_reward(terminal)
+    policy = policy_learner.fit(transitions, rewards, terminal, rng)
+    return threshold_option(eigenfunction, threshold, policy, k=k, inclusive=inclusive,
+                            max_steps=max_steps), eigenfunction
 
 
 def threshold_option(f, threshold: float, policy: Policy, *, k: float = float("nan"),
-                     inclusive: bool = False) -> Option:
+                     inclusive: bool = False, max_steps: int | None = None) -> Option:
     """The option of Algorithm 1 from its parts: it terminates where f(s) < threshold (or <=
     when `inclusive`) and initiates everywhere else."""
 
@@ -136,4 +201,7 @@ def threshold_option(f, threshold: float, policy: Policy, *, k: float = float("n
     def initiates(obs: np.ndarray) -> np.ndarray:
         return ~terminates(obs)
 
-    return Option(initiates, terminates, policy, float(threshold), float(k), inclusive)
+    if max_steps is not None and max_steps < 1:
+        raise ConfigError(f"an option's max_steps must be at least 1 (or None), got {max_steps}")
+    return Option(initiates, terminates, policy, float(threshold), float(k), inclusive,
+                  None if max_steps is None else int(max_steps))

@@ -1,7 +1,8 @@
 """Discovered options on disk: what `covering discover` writes and the agent loads.
 
-    DIR/options.json                 format, package version, environment, basis, Q config,
-                                     and per option its threshold, k and dataset size
+    DIR/options.json                 format, package version, environment, basis, how the
+                                     policies were learned (learner, reward, discount), and per
+                                     option its threshold, k, duration cap and dataset size
     DIR/option-<i>/eigenfunction.*   f, oriented (safetensors weights + JSON)
     DIR/option-<i>/policy.safetensors  the option policy's linear Q weights
 
@@ -17,19 +18,22 @@ import numpy as np
 import torch
 
 import covering
-from covering.config import QConfig, from_dict, to_dict
+from covering.config import QConfig
 from covering.eigenfunction import Eigenfunction
 from covering.features import FourierBasis
 from covering.io import CheckpointError, atomic_write_json, load_tensors, read_json, save_tensors
 from covering.learners.qlearning import LinearGreedyPolicy, LinearQ
-from covering.options import Option, threshold_option
+from covering.options import DiscoveredOption, threshold_option
 
-FORMAT = "covering/options-v1"
+FORMAT = "covering/options-v2"
 
 
 def save_options(directory: str | Path, found, *, env: str, basis: FourierBasis,
-                 q: QConfig, extra: dict | None = None) -> None:
-    """Write discovered options (`covering.discovery.DiscoveredOption`s) to `directory`."""
+                 policy: dict, extra: dict | None = None) -> None:
+    """Write discovered options (`covering.options.DiscoveredOption`s) to `directory`.
+
+    `policy` says how the option policies were learned (learner, reward, gamma, ...): the
+    options' own settings, not the agent's."""
     directory = Path(directory)
     entries = []
     for i, d in enumerate(found):
@@ -37,16 +41,22 @@ def save_options(directory: str | Path, found, *, env: str, basis: FourierBasis,
         save_tensors(directory / f"option-{i}" / "policy.safetensors",
                      {"weights": torch.as_tensor(d.option.policy.q.weights)})
         entries.append({"threshold": d.option.threshold, "k": d.option.k,
-                        "inclusive": d.option.inclusive, "data_size": d.data_size,
-                        "seconds": d.seconds})
+                        "inclusive": d.option.inclusive, "max_steps": d.option.max_steps,
+                        "data_size": d.data_size, "seconds": d.seconds})
     # options.json last: a directory without it is incomplete and is refused on load
     atomic_write_json(directory / "options.json", {
         "format": FORMAT, "version": covering.__version__, "env": env,
-        "basis": basis.to_dict(), "q": to_dict(q), "options": entries, **(extra or {})})
+        "basis": basis.to_dict(), "policy": dict(policy), "options": entries, **(extra or {})})
 
 
-def load_options(directory: str | Path, *, env: str) -> tuple[tuple[Option, ...], dict]:
+def load_options(directory: str | Path, *, env: str) -> tuple[tuple, dict]:
     """The options saved in `directory` for environment `env`, and their metadata."""
+    found, meta = load_discovered(directory, env=env)
+    return tuple(d.option for d in found), meta
+
+
+def load_discovered(directory: str | Path, *, env: str) -> tuple[list[DiscoveredOption], dict]:
+    """The `DiscoveredOption`s saved in `directory` (options with their f), and the metadata."""
     directory = Path(directory)
     meta = read_json(directory / "options.json")
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
@@ -60,19 +70,22 @@ def load_options(directory: str | Path, *, env: str) -> tuple[tuple[Option, ...]
                               "use options discovered in this environment")
     try:
         basis = FourierBasis.from_dict(meta["basis"])
-        q = from_dict(QConfig, meta["q"])
-        options = []
+        q = QConfig(order=basis.order, gamma=float(meta["policy"]["gamma"]))
+        found = []
         for i, entry in enumerate(meta["options"]):
             f = Eigenfunction.load(directory / f"option-{i}")
             weights = load_tensors(directory / f"option-{i}" / "policy.safetensors")["weights"]
             policy = LinearGreedyPolicy(LinearQ(basis, weights.shape[0], q,
                                                 weights.numpy().astype(np.float64)))
-            options.append(threshold_option(f, float(entry["threshold"]), policy,
-                                            k=float(entry["k"]),
-                                            inclusive=bool(entry["inclusive"])))
+            cap = entry["max_steps"]
+            option = threshold_option(f, float(entry["threshold"]), policy,
+                                      k=float(entry["k"]), inclusive=bool(entry["inclusive"]),
+                                      max_steps=None if cap is None else int(cap))
+            found.append(DiscoveredOption(option, f, int(entry["data_size"]),
+                                          float(entry["seconds"])))
     except CheckpointError:
         raise
     except (KeyError, TypeError, ValueError) as err:
         raise CheckpointError(f"{directory}/options.json is inconsistent ({err}): the files are "
                               "corrupted; discover the options again") from None
-    return tuple(options), meta
+    return found, meta

@@ -1,8 +1,10 @@
 """Figure 4a-d of the paper, from the files of one `pinball` dco run (never from a live run).
 
     a: states visited by 10 random walks without options;
-    b: the first option's termination set (shaded) and one trajectory of the option;
-    c: states visited by 5 walks without options and 5 with the first option;
+    b: the first option's termination set (shaded) and its runs from the start: 20 tries with
+       5% random actions, drawn thin, one of them drawn bold, with the share that reached it;
+    c: states visited by 5 walks without options and 5 with the first option, with the shares
+       of walks that came within 0.15 of the goal;
     d: the same as b for each later option;
 and, per option, the learned f over (x, y) at zero velocity.
 """
@@ -51,17 +53,25 @@ def figure4(run_dir: str | Path, out_dir: str | Path) -> list[Path]:
     axes[0].set_title(f"(a) 10 walks, no options\ncoverage "
                       f"{summary['coverage_without_options']:.2f}", fontsize=9)
     plot_visitation(_load(run_dir, "walks_with_first_option"), env, axes[2])
+    near = ""
+    if "near_goal_with_5" in summary:
+        near = (f"; near the goal {summary['near_goal_without_5']:.0%} -> "
+                f"{summary['near_goal_with_5']:.0%}")
     axes[2].set_title(f"(c) 5 walks + 5 with option 1\ncoverage "
-                      f"{summary['coverage_with_first_option']:.2f}", fontsize=9)
+                      f"{summary['coverage_with_first_option']:.2f}{near}", fontsize=9)
     panels = [axes[1], *axes[3:]]
     for i, (option, ax) in enumerate(zip(options, panels, strict=True)):
         plot_termination_set(lambda s, o=option: o.termination(s), env, ax)
-        path = _load(run_dir, f"option_{i}_trajectory")
-        ax.plot(path[:, 0], path[:, 1], color="tab:blue", linewidth=1.2, zorder=3)
+        tries, reached = _load(run_dir, f"option_{i}_tries"), _load(run_dir, f"option_{i}_reached")
+        for path in tries:
+            ax.plot(path[:, 0], path[:, 1], color="tab:blue", linewidth=0.5, alpha=0.35,
+                    zorder=3)
+        example = tries[int(np.argmax(reached))]   # the first run that arrived, else the first
+        ax.plot(example[:, 0], example[:, 1], color="tab:blue", linewidth=1.6, zorder=4)
         share = termination_share(option, load_config(env))
         ax.set_title(f"({'b' if i == 0 else 'd'}) option {i + 1}: termination set "
-                     f"({share:.0%} of the map)\nand its trajectory from the start "
-                     f"({len(path) - 1} steps)", fontsize=9)
+                     f"({share:.0%} of the map)\n{len(tries)} runs from the start, "
+                     f"{reached.mean():.0%} reached it", fontsize=9)
     fig.tight_layout()
     paths = [save_figure(fig, out_dir / "figure4.png")]
     fig = Figure(figsize=(3.6 * n, 3.2))

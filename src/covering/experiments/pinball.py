@@ -7,8 +7,11 @@
                       discovery sampled (options x trajectories), then evaluated the same way.
 
 Every method learns for `episodes` episodes; metrics.csv holds each episode's return. A dco run
-also saves its options (`options/`), the Figure 4 trajectories (`figure4/*.npy`) and the
-coverage of a 20 x 20 grid of free cells by 10 random walks without and with the first option.
+also saves its options (`options/`) and the Figure 4 data (`figure4/*.npy`), and summarises
+them: per option, the reach rate and median steps of 20 noisy runs from the start; the share of
+walks that come within 0.15 of the goal, 5 and 10 walks without options against as many with
+the first option (Figure 4c); and the coverage of a 20 x 20 grid of free cells. Discovered
+options are read from, and written to, the run's discovery cache (`ctx.cache`) when it has one.
 """
 
 from __future__ import annotations
@@ -23,47 +26,43 @@ from covering.config import PinballRunConfig
 
 
 def figure4_data(config, options, rng: np.random.Generator, directory, length: int = 1000,
-                 cells: int = 20) -> dict:
-    """Trajectories for Figure 4a-d, saved as .npy, and the coverage they give."""
+                 cells: int = 20, tries: int = 20) -> dict:
+    """The Figure 4a-d data, saved as .npy, and the numbers it gives: coverage, the shares near
+    the goal without and with option 1, and each option's reach rate from the start."""
     from covering.discovery import sample_pinball, visited_fraction
     from covering.io import atomic_write_bytes
+    from covering.option_diagnostics import near_goal_share, reach_trials
 
     without = sample_pinball(config, (), 10, length, rng)[1]
-    with_first = sample_pinball(config, options[:1], 5, length, rng)[1]
+    with_first = sample_pinball(config, options[:1], 10, length, rng)[1]
     arrays = {"walks_without_options": without,
-              "walks_with_first_option": np.concatenate([without[:5], with_first])}
+              "walks_with_first_option": np.concatenate([without[:5], with_first[:5]])}
+    summary = {"coverage_without_options": visited_fraction(config, without, cells),
+               "coverage_with_first_option": visited_fraction(
+                   config, arrays["walks_with_first_option"], cells),
+               "coverage_with_first_option_10": visited_fraction(config, with_first, cells),
+               "near_goal_without_5": near_goal_share(config, without[:5]),
+               "near_goal_with_5": near_goal_share(config, with_first[:5]),
+               "near_goal_without_10": near_goal_share(config, without),
+               "near_goal_with_10": near_goal_share(config, with_first)}
     for i, option in enumerate(options):
-        arrays[f"option_{i}_trajectory"] = option_trajectory(config, option, length)
+        trials = reach_trials(config, option, rng, tries=tries)
+        arrays[f"option_{i}_tries"] = trials.positions
+        arrays[f"option_{i}_reached"] = trials.reached
+        summary[f"option{i + 1}_reach_rate"] = float(trials.reached.mean())
+        summary[f"option{i + 1}_reach_steps_median"] = float(
+            np.median(trials.steps[trials.reached])) if trials.reached.any() else None
     for name, array in arrays.items():
         buffer = io.BytesIO()
         np.save(buffer, array, allow_pickle=False)
         atomic_write_bytes(directory / "figure4" / f"{name}.npy", buffer.getvalue())
-    return {"coverage_without_options": visited_fraction(config, without, cells),
-            "coverage_with_first_option": visited_fraction(
-                config, arrays["walks_with_first_option"], cells)}
-
-
-def option_trajectory(config, option, length: int) -> np.ndarray:
-    """Positions of the option run from the start state until its termination set (or the
-    goal, or `length` steps): (steps + 1, 2)."""
-    from covering.envs.pinball.physics import step
-
-    state = config.start_state
-    positions = [state[:2]]
-    for _ in range(length):
-        if option.termination(state[None])[0]:
-            break
-        state, terminated = step(state, int(option.policy(state[None])[0]), config)
-        positions.append(state[:2])
-        if terminated:
-            break
-    return np.array(positions)
+    return summary
 
 
 def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
     """Discover options (dco) or pretrain (base-pretrained), then learn Pinball's task."""
     from covering.agent import HierarchicalAgent, run_episode
-    from covering.discovery import discover_pinball_options, pinball_basis
+    from covering.discovery import discover_pinball_options, pinball_basis, policy_record
     from covering.envs.pinball.config import load_config
     from covering.envs.pinball.physics import N_ACTIONS
     from covering.saved_options import save_options
@@ -78,11 +77,11 @@ def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
     if config.method == "dco":
         found = discover_pinball_options(config.options, config=pinball,
                                          discovery=config.discovery, eigen=config.eigen,
-                                         q=config.q, seed=seed, log=ctx.log)
+                                         q=config.q, seed=seed, log=ctx.log, cache=ctx.cache)
         options = tuple(d.option for d in found)
         if ctx.directory is not None:
             save_options(ctx.directory / "options", found, env=pinball.name, basis=basis,
-                         q=config.q)
+                         policy=policy_record(config.discovery, config.q))
             summary.update(figure4_data(pinball, options, np.random.default_rng([seed, 13]),
                                         ctx.directory))
         summary["thresholds"] = [o.threshold for o in options]

@@ -35,9 +35,26 @@ class SweepOutcome:
     failed: dict          # run id -> one-line error
 
 
-def _jobs(runs: list[Run], store: ResultsStore) -> list[tuple]:
-    return [(r.task, r.config_dict(), r.seed, r.run_id, r.labels, str(store.partial_dir(r.run_id)))
-            for r in runs]
+def _jobs(runs: list[Run], store: ResultsStore, cache: Path | None) -> list[tuple]:
+    return [(r.task, r.config_dict(), r.seed, r.run_id, r.labels, str(store.partial_dir(r.run_id)),
+             None if cache is None else str(cache)) for r in runs]
+
+
+SEED_BLOCK = 5
+
+
+def dispatch_order(runs: list[Run], seeds) -> list[Run]:
+    """Runs in blocks of SEED_BLOCK seeds, each block point by point: a sweep cut short has
+    every point for its first seeds (the 5-seed tables), and within a block the runs that
+    share discoveries (dco-1, dco-2, dco-3 of one seed) rarely run at the same time."""
+    rank = {seed: i for i, seed in enumerate(seeds)}
+    return sorted(runs, key=lambda r: rank[r.seed] // SEED_BLOCK)
+
+
+def default_cache(out: str | Path) -> Path:
+    """The discovery cache beside a sweep's results, shared by the sweeps of one folder:
+    runs/pinball-offline and runs/pinball-k both use runs/discovery-cache."""
+    return Path(out).resolve().parent / "discovery-cache"
 
 
 def _serial(jobs: list[tuple], workers: int, address: str | None) -> Iterator[dict]:
@@ -127,8 +144,11 @@ def _line(outcome: dict, key: str) -> str:
 
 def run_sweep(sweep: Sweep, out: str | Path, *, backend: str = "local",
               workers: int | None = None, resume: bool = False, address: str | None = None,
-              progress: bool = True) -> SweepOutcome:
-    """Run every run of `sweep` not yet complete in `out`; failures are kept and listed."""
+              progress: bool = True, cache: str | Path | None | bool = True) -> SweepOutcome:
+    """Run every run of `sweep` not yet complete in `out`; failures are kept and listed.
+
+    `cache` is the discovery cache's folder: True for `default_cache(out)`, False or None for
+    none. With Ray on several nodes it must be on a filesystem they share, like `out`."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: choose {', '.join(BACKENDS)}")
     workers = (os.cpu_count() or 1) if workers is None else workers
@@ -138,14 +158,15 @@ def run_sweep(sweep: Sweep, out: str | Path, *, backend: str = "local",
         raise ValueError("--address is for --backend ray")
     task = get_task(sweep.task)
     runs = expand(sweep)
+    cache = default_cache(out) if cache is True else (Path(cache) if cache else None)
     store = ResultsStore(out)
     finished, failed = [], {}
     with store.lock():
         done = store.prepare(sweep_to_dict(sweep), [r.run_id for r in runs], resume)
-        todo = [r for r in runs if r.run_id not in set(done)]
+        todo = dispatch_order([r for r in runs if r.run_id not in set(done)], sweep.seeds)
         bar = tqdm(total=len(runs), initial=len(done), unit="run", desc=sweep.name,
                    disable=not progress, dynamic_ncols=True)
-        outcomes = _BACKEND_FUNCTIONS[backend](_jobs(todo, store), workers, address)
+        outcomes = _BACKEND_FUNCTIONS[backend](_jobs(todo, store, cache), workers, address)
         for outcome in outcomes:
             store.finalize(outcome["run_id"], error=outcome.get("error"))
             if outcome["ok"]:

@@ -130,11 +130,12 @@ def _write_metrics(path: Path, columns: tuple[str, ...], rows: list[dict]) -> No
 
 
 def execute_run(task_name: str, config_dict: dict, seed: int, run_id: str, labels: dict,
-                run_dir: str) -> dict:
+                run_dir: str, cache_dir: str | None = None) -> dict:
     """Run one task into `run_dir` (a .partial directory) and return a short outcome.
 
     Runs in a worker (process pool or Ray) or in-process; torch is held to one thread, so
-    results do not depend on the backend. Exceptions are kept in traceback.txt, not raised."""
+    results do not depend on the backend. Exceptions are kept in traceback.txt, not raised.
+    `cache_dir` is the discovery cache the run reads and fills (None: no cache)."""
     import torch
 
     directory = Path(run_dir)
@@ -148,7 +149,7 @@ def execute_run(task_name: str, config_dict: dict, seed: int, run_id: str, label
     with open(directory / "log.txt", "w") as log:
         try:
             task = get_task(task_name)
-            ctx = RunContext(task.columns, log, directory)
+            ctx = RunContext(task.columns, log, directory, cache_dir)
             metrics = task.run(from_dict(task.config, config_dict), seed, ctx)
             if not isinstance(metrics, dict):
                 raise TypeError(f"task {task_name} returned {type(metrics).__name__}, not a dict "

@@ -41,14 +41,19 @@ class Task:
 
 
 class RunContext:
-    """What a task sees of its run: a log, the rows of metrics.csv, and its directory (files
-    written there move into place with the run)."""
+    """What a task sees of its run: a log, the rows of metrics.csv, its directory (files
+    written there move into place with the run) and the discovery cache of its sweep."""
 
-    def __init__(self, columns: tuple[str, ...], log_handle=None, directory=None):
+    def __init__(self, columns: tuple[str, ...], log_handle=None, directory=None,
+                 cache_dir=None):
+        from covering.cache import DiscoveryCache
+
         self.columns = columns
         self.directory = directory  # the run's directory, for artifacts (saved options, ...)
         self.rows: list[dict] = []
         self._log = log_handle
+        # discovered options shared between runs and sweeps (covering.cache), or None
+        self.cache = None if cache_dir is None else DiscoveryCache(cache_dir, log=self.log)
 
     def log(self, message: str) -> None:
         if self._log is not None:

@@ -121,6 +121,7 @@ class LinearGreedyPolicy:
     """The greedy policy of a LinearQ over primitives: a batch of observations -> actions."""
 
     q: LinearQ
+    info: dict | None = None   # how the fit went (the learner's diagnostics), for logs
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return np.argmax(self.q.values(self.q.basis(obs)), axis=-1)
