@@ -41,9 +41,46 @@ def chain_q_star(n_states: int = 6) -> np.ndarray:
 
 
 def test_bellman_targets_by_hand():
-    next_q = np.array([[1.0, 3.0], [2.0, 0.5]])
-    np.testing.assert_allclose(bellman_targets(np.array([0.5, 1.0]), np.array([False, True]),
-                                               next_q, 0.9), [0.5 + 0.9 * 3.0, 1.0])
+    np.testing.assert_allclose(bellman_targets(np.array([0.5, 1.0]), np.array([3.0, 2.0]),
+                                               np.array([False, True]), 0.9),
+                               [0.5 + 0.9 * 3.0, 1.0])
+
+
+def reference_fqi(phi, action, reward, next_phi, terminal, n_actions, gamma, ridge,
+                  iterations, bounds=(-np.inf, np.inf)):
+    """The textbook iteration, one dense least squares per action and iteration."""
+    weights = np.zeros((n_actions, phi.shape[1]))
+    for _ in range(iterations):
+        targets = bellman_targets(reward, (next_phi @ weights.T).max(axis=1), terminal, gamma)
+        targets = np.clip(targets, *bounds)
+        for a in range(n_actions):
+            x, y = phi[action == a], targets[action == a]
+            weights[a] = np.linalg.solve(x.T @ x + ridge * len(x) * np.eye(phi.shape[1]), x.T @ y)
+    return weights
+
+
+def test_fitted_q_iteration_matches_the_textbook_iteration_on_trajectories():
+    """Random walks on a ring of 12 states with noisy one-hot-like features; consecutive rows
+    continue one another, as the sampler writes them, so the one-pass kernel takes its next
+    states from the row below, except at the segment ends."""
+    rng = np.random.default_rng(0)
+    features = rng.normal(size=(12, 6))
+    states = [0]
+    actions = rng.integers(0, 2, size=299)
+    for a in actions:
+        states.append((states[-1] + (1 if a else -1)) % 12)
+    states = np.array(states)
+    obs, next_obs = states[:-1], states[1:]
+    phi, next_phi = features[obs], features[next_obs].copy()
+    next_phi[[99, 199]] = features[(next_obs[[99, 199]] + 5) % 12]   # two segment ends
+    terminal = next_obs == 6
+    reward = terminal.astype(float)
+    for bounds in (None, (0.0, 1.0)):
+        result = fitted_q_iteration(phi, actions, reward, next_phi, terminal, 2, gamma=0.9,
+                                    ridge=1e-3, bounds=bounds, max_iterations=40, tol=1e-12)
+        expected = reference_fqi(phi, actions, reward, next_phi, terminal, 2, 0.9, 1e-3, 40,
+                                 *([bounds] if bounds else []))
+        np.testing.assert_allclose(result.weights, expected, atol=1e-5)
 
 
 def test_fitted_q_iteration_returns_q_star_of_a_chain():

@@ -12,7 +12,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from covering.experiments.report import describe, groups, load_results, write_report
+import numpy as np
+
+from covering.experiments.report import describe, groups, load_results, welch, write_report
 from covering.experiments.runner import run_sweep
 from covering.experiments.spec import load_sweep
 from covering.io import atomic_write_text
@@ -33,37 +35,108 @@ EXPERIMENTS = {
 }
 
 
+PAPER_BUDGET = 5   # seeds the paper averages over; the tables give these beside all seeds
+
+
 def _ci(d: dict) -> str:
     if d["n"] < 2:
-        return f"{d['mean']:.3f} (n = 1)"
+        return f"{d['mean']:.3f} (n = 1)" if d["n"] else "-"
     return f"{d['mean']:.3f} ± {d['std']:.3f} [{d['ci_low']:.3f}, {d['ci_high']:.3f}]"
 
 
-def agent_table(root: Path) -> str:
-    """Mean return over the episodes, per agent: mean ± std [95% CI] over seeds."""
+def _seed_sets(results) -> list[tuple[str, set]]:
+    """The paper's budget (the spec's first 5 seeds) and every seed, when there are more."""
+    seeds = list(results.sweep["seeds"])
+    sets = [(f"{min(len(seeds), PAPER_BUDGET)} seeds", set(seeds[:PAPER_BUDGET]))]
+    if len(seeds) > PAPER_BUDGET:
+        sets.append((f"{len(seeds)} seeds", set(seeds)))
+    return sets
+
+
+def _metric(runs: list[dict], name: str, seeds: set) -> list[float]:
+    return [r["metrics"][name] for r in sorted(runs, key=lambda r: r["seed"])
+            if r["seed"] in seeds and r["metrics"].get(name) is not None]
+
+
+def _p(a: list, b: list) -> str:
+    p = welch(a, b)[1]
+    return "-" if p != p else f"{p:.3g}"
+
+
+def agent_table(root: Path, baselines: tuple[str, ...] = ("flat", "base-pretrained")) -> str:
+    """Mean return over the episodes, per agent, over the paper's 5 seeds and over all seeds:
+    mean ± std [95% CI], and Welch p-values against each baseline."""
     results = load_results(root)
-    axis = results.sweep["axis_order"][0]
-    lines = [f"| {axis} | mean return, ± std [95% CI] | final 10 episodes | goal rate | seeds |",
-             "|---|---:|---:|---:|---:|"]
-    for key, runs in groups(results).items():
-        cells = [_ci(describe([r["metrics"][m] for r in runs]))
-                 for m in ("mean_return", "final_return", "goal_rate")]
-        lines.append(f"| {key[0]} | " + " | ".join(cells) + f" | {len(runs)} |")
+    grouped = {key[0]: runs for key, runs in groups(results).items()}
+    sets = _seed_sets(results)
+    present = [b for b in baselines if b in grouped]
+    header = ["agent"] + [f"mean return, {name}" for name, _ in sets] + [
+        f"p vs {b} ({' / '.join(name for name, _ in sets)})" for b in present]
+    lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
+    for agent, runs in grouped.items():
+        cells = [_ci(describe(_metric(runs, "mean_return", seeds))) for _, seeds in sets]
+        for b in present:
+            cells.append("-" if agent == b else " / ".join(
+                _p(_metric(runs, "mean_return", seeds),
+                   _metric(grouped[b], "mean_return", seeds)) for _, seeds in sets))
+        lines.append(f"| {agent} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
 def table1(root: Path) -> str:
-    """Return by percentile k beside the paper's Table 1."""
+    """Return by percentile k beside the paper's Table 1, over 5 seeds and over all seeds."""
     results = load_results(root)
-    lines = ["| k | ours: mean return ± std over seeds [95% CI] | paper (Table 1) | seeds |",
-             "|---:|---:|---:|---:|"]
+    sets = _seed_sets(results)
+    lines = ["| k | " + " | ".join(f"ours, {name}: mean ± std [95% CI]" for name, _ in sets)
+             + " | paper (Table 1, 5 runs) |", "|---:|" + "---:|" * (len(sets) + 1)]
     for key, runs in groups(results).items():
         k = float(key[0])
         paper = PAPER_TABLE1.get(k)
-        ours = _ci(describe([r["metrics"]["mean_return"] for r in runs]))
-        lines.append(f"| {k:g} | {ours} | "
-                     + (f"{paper[0]} ± {paper[1]}" if paper else "-") + f" | {len(runs)} |")
+        cells = [_ci(describe(_metric(runs, "mean_return", seeds))) for _, seeds in sets]
+        lines.append(f"| {k:g} | " + " | ".join(cells) + " | "
+                     + (f"{paper[0]} ± {paper[1]}" if paper else "-") + " |")
     return "\n".join(lines)
+
+
+def option_table(root: Path) -> str:
+    """Do the options work? Per point and option, over all seeds: the reach rate of 20 noisy
+    runs from the start (mean, and the lowest seed's), the fraction of the agent's option runs
+    that reached the set (mean, and the seeds at >= 0.8 among the first 5), and the mean
+    duration of a run; then the Figure 4c shares near the goal and the coverage."""
+    results = load_results(root)
+    seeds = set(results.sweep["seeds"])
+    first5 = set(list(results.sweep["seeds"])[:PAPER_BUDGET])
+    lines = ["| point | option | reach from start: mean (lowest seed) | reached in the agent's "
+             "runs: mean (seeds >= 0.8 of the first 5) | mean duration | seeds |",
+             "|---|---:|---:|---:|---:|---:|"]
+    near = ["| point | near goal, 5 walks without -> 5 with option 1 | 10 -> 10 | coverage, 10 "
+            "walks -> 5 + 5 with option 1 | seeds |", "|---|---:|---:|---:|---:|"]
+    for key, runs in groups(results).items():
+        n_options = max((len(r["metrics"].get("thresholds") or []) for r in runs), default=0)
+        for i in range(1, n_options + 1):
+            reach = _metric(runs, f"option{i}_reach_rate", seeds)
+            agent = _metric(runs, f"option{i}_reached_fraction", seeds)
+            good = sum(v >= 0.8 for v in _metric(runs, f"option{i}_reached_fraction", first5))
+            duration = _metric(runs, f"option{i}_mean_duration", seeds)
+            lines.append(f"| {key[0]} | {i} | "
+                         + (f"{np.mean(reach):.2f} ({min(reach):.2f})" if reach else "-")
+                         + " | " + (f"{np.mean(agent):.2f} ({good} of "
+                                    f"{len(_metric(runs, f'option{i}_reached_fraction', first5))})"
+                                    if agent else "-")
+                         + " | " + (f"{np.mean(duration):.0f}" if duration else "-")
+                         + f" | {len(runs)} |")
+        if n_options:
+            m = {name: _metric(runs, name, seeds) for name in (
+                "near_goal_without_5", "near_goal_with_5", "near_goal_without_10",
+                "near_goal_with_10", "coverage_without_options", "coverage_with_first_option")}
+            if m["near_goal_with_5"]:
+                near.append(f"| {key[0]} | {np.mean(m['near_goal_without_5']):.2f} -> "
+                            f"{np.mean(m['near_goal_with_5']):.2f} | "
+                            f"{np.mean(m['near_goal_without_10']):.2f} -> "
+                            f"{np.mean(m['near_goal_with_10']):.2f} | "
+                            f"{np.mean(m['coverage_without_options']):.3f} -> "
+                            f"{np.mean(m['coverage_with_first_option']):.3f} | {len(runs)} |")
+    return "\n".join(lines) + "\n\n" + "\n".join(near)
 
 
 def first_dco_run(root: Path, label: str = "dco-3") -> Path | None:
@@ -107,6 +180,7 @@ def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",
                 sections += [f"Figure 4 from run `{run_dir.name}`:", "",
                              f"![figure4]({spec}/plots/figure4.png)",
                              f"![figure4_f]({spec}/plots/figure4_f.png)", ""]
+        sections += ["Options:", "", option_table(out / spec), ""]
     text = "\n".join(sections)
     path = out / f"{name}{'' if full else '-quick'}.md"
     atomic_write_text(path, text)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.linalg
 
@@ -37,10 +38,34 @@ class FittedQResult:
     change: float            # largest change of a target in the last iteration
 
 
-def bellman_targets(reward: np.ndarray, terminal: np.ndarray, next_q: np.ndarray,
+@numba.njit(cache=True, fastmath=True)
+def _state_max(phi, weights, out):
+    """out[i] = max_a w_a . phi_i, one pass over the (float32) features."""
+    for i in range(phi.shape[0]):
+        best = np.float32(-np.inf)
+        for a in range(weights.shape[0]):
+            q = np.float32(0.0)
+            for f in range(phi.shape[1]):
+                q += weights[a, f] * phi[i, f]
+            best = max(best, q)
+        out[i] = best
+
+
+@numba.njit(cache=True, fastmath=True)
+def _normal_rhs(phi, action, targets, rhs):
+    """rhs[a] = sum of targets[i] phi_i over the rows i of action a (Phi_a^T y_a)."""
+    rhs[:] = 0.0
+    for i in range(phi.shape[0]):
+        row = rhs[action[i]]
+        y = targets[i]
+        for f in range(phi.shape[1]):
+            row[f] += y * phi[i, f]
+
+
+def bellman_targets(reward: np.ndarray, next_max: np.ndarray, terminal: np.ndarray,
                     gamma: float) -> np.ndarray:
     """y = r + gamma max_b Q(s', b), and r alone where s' is terminal."""
-    return reward + gamma * np.where(terminal, 0.0, next_q.max(axis=1))
+    return reward + gamma * np.where(terminal, 0.0, next_max)
 
 
 def fitted_q_iteration(phi: np.ndarray, action: np.ndarray, reward: np.ndarray,
@@ -63,28 +88,41 @@ def fitted_q_iteration(phi: np.ndarray, action: np.ndarray, reward: np.ndarray,
                          f"{gamma}, {ridge}, {tol}, {max_iterations}")
     if not (np.isfinite(reward).all() and np.isfinite(phi).all() and np.isfinite(next_phi).all()):
         raise ValueError("fitted Q-iteration got NaN or infinite rewards or features")
-    # Row blocks per action, their factored normal matrices, and (float32) next features: the
-    # next-state product dominates an iteration and float32 halves its memory traffic.
-    rows = [np.flatnonzero(action == a) for a in range(n_actions)]
-    blocks = [np.ascontiguousarray(phi[r].T) for r in rows]
-    factors = [scipy.linalg.cho_factor(b @ b.T + ridge * max(r.size, 1) * np.eye(n_features))
-               for b, r in zip(blocks, rows, strict=True)]
-    blocks = [b.astype(np.float32) for b in blocks]
-    next_phi32 = np.ascontiguousarray(next_phi, dtype=np.float32)
+    action = np.asarray(action, dtype=np.int64)
+    factors = []
+    for a in range(n_actions):
+        block = phi[action == a]
+        factors.append(scipy.linalg.cho_factor(block.T @ block + ridge * max(len(block), 1)
+                                               * np.eye(n_features)))
+    # Transitions of a trajectory continue one another, so most next states are the next row's
+    # state, whose max Q an iteration computes anyway: it reads the features once (float32,
+    # the products' rounding is far below tol). The few other next states, the segment ends,
+    # get a matrix of their own.
+    follows = np.zeros(n, dtype=bool)
+    follows[:-1] = np.all(next_phi[:-1] == phi[1:], axis=1)
+    others = np.flatnonzero(~follows)
+    phi32 = np.ascontiguousarray(phi, dtype=np.float32)
+    other_phi = np.ascontiguousarray(next_phi[others], dtype=np.float32)
+    reward = np.asarray(reward, dtype=np.float64)
     weights = np.zeros((n_actions, n_features))
     targets = np.zeros(n)
+    state_max = np.empty(n, dtype=np.float32)
+    next_max = np.empty(n)
+    rhs = np.zeros((n_actions, n_features))
     change = np.inf
     for iteration in range(1, max_iterations + 1):
-        next_q = next_phi32 @ weights.T.astype(np.float32)
-        new_targets = bellman_targets(reward, terminal, next_q.astype(np.float64), gamma)
+        weights32 = weights.astype(np.float32)
+        _state_max(phi32, weights32, state_max)
+        next_max[:-1] = state_max[1:]
+        next_max[others] = (other_phi @ weights32.T).max(axis=1)
+        new_targets = bellman_targets(reward, next_max, terminal, gamma)
         if bounds is not None:
             np.clip(new_targets, bounds[0], bounds[1], out=new_targets)
         change = float(np.abs(new_targets - targets).max())
         targets = new_targets
+        _normal_rhs(phi32, action, targets, rhs)
         for a in range(n_actions):
-            if rows[a].size:
-                rhs = blocks[a] @ targets[rows[a]].astype(np.float32)
-                weights[a] = scipy.linalg.cho_solve(factors[a], rhs.astype(np.float64))
+            weights[a] = scipy.linalg.cho_solve(factors[a], rhs[a])
         if change <= tol * max(float(np.abs(targets).max()), 1e-12):
             return FittedQResult(weights, iteration, True, change)
     return FittedQResult(weights, max_iterations, False, change)
@@ -105,8 +143,14 @@ class FittedQPolicyLearner:
 
     def fit(self, data: Transitions, reward: np.ndarray, terminal: np.ndarray,
             rng: np.random.Generator) -> LinearGreedyPolicy:
-        result = fitted_q_iteration(self.basis(data.obs), data.action, reward,
-                                    self.basis(data.next_obs), terminal, self.n_actions,
+        phi = self.basis(data.obs)
+        # consecutive rows continue one another: next_obs[i] is obs[i + 1], whose features are
+        # already there; the basis runs only on the last state of each segment
+        ends = np.flatnonzero(~data.continues)
+        next_phi = np.empty_like(phi)
+        next_phi[:-1] = phi[1:]
+        next_phi[ends] = self.basis(data.next_obs[ends])
+        result = fitted_q_iteration(phi, data.action, reward, next_phi, terminal, self.n_actions,
                                     gamma=self.gamma, ridge=self.ridge, bounds=self.bounds,
                                     tol=self.tol, max_iterations=self.max_iterations)
         return LinearGreedyPolicy(LinearQ(self.basis, self.n_actions, weights=result.weights),
