@@ -118,10 +118,10 @@ class DiscoveryCache:
         return self._get("eigenfunctions", key, parts, Eigenfunction.load, compute,
                          lambda f, path: f.save(path))
 
-    def option(self, parts: dict, env: str, compute: Callable[[], tuple[DiscoveredOption,
-                                                                         dict]]):
-        """The cached option for `parts` (in environment `env`), or `compute()`, which returns
-        the option and the keyword arguments of `save_options` (basis, policy)."""
+    def option(self, parts: dict, env: str, compute: Callable[[], DiscoveredOption],
+               save_kwargs: dict) -> DiscoveredOption:
+        """The cached option for `parts` (in environment `env`), or `compute()`, stored with
+        `save_options(..., **save_kwargs)` (basis, policy) and read back."""
         from covering.saved_options import load_discovered, save_options
 
         key = option_key(parts)
@@ -129,9 +129,7 @@ class DiscoveryCache:
         def load(path: Path) -> DiscoveredOption:
             return load_discovered(path, env=env)[0][0]
 
-        def write(value, path: Path) -> None:
-            option, save_kwargs = value
+        def write(option: DiscoveredOption, path: Path) -> None:
             save_options(path, [option], env=env, **save_kwargs)
 
-        result = self._get("options", key, parts, load, compute, write)
-        return result[0] if isinstance(result, tuple) else result
+        return self._get("options", key, parts, load, compute, write)

@@ -20,6 +20,7 @@ that reads it from the cache gets the same numbers, bit for bit, as one that com
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 
 import numpy as np
@@ -161,6 +162,27 @@ def sample_and_learn_f(config: PinballConfig, options: tuple[Option, ...],
     return data, learn_f() if cache is None else cache.eigenfunction(f_parts, learn_f)
 
 
+def build_pinball_option(config: PinballConfig, options: tuple[Option, ...],
+                         discovery: PinballDiscoveryConfig, eigen: EigenConfig,
+                         learner: PolicyLearner, seed: int, index: int, *,
+                         cache: DiscoveryCache | None = None, f_parts: dict | None = None,
+                         log=None, progress: bool = False) -> DiscoveredOption:
+    """Steps 1-3 for option `index`: sample, learn f (or read it from `cache`), build the
+    option (Algorithm 1)."""
+    started = time.perf_counter()
+    data, f = sample_and_learn_f(config, options, discovery, eigen, seed, index, cache=cache,
+                                 f_parts=f_parts, log=log, progress=progress)
+    option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
+                             start_obs=config.start_state[None],
+                             rng=np.random.default_rng([seed, 8, index]),
+                             reward=discovery.option_reward, max_steps=discovery.option_cap)
+    if log is not None:
+        fit = getattr(option.policy, "info", None) or {}
+        log(f"option {index + 1}: {data.size} transitions, threshold {option.threshold:.4f}, "
+            f"policy {fit}, {time.perf_counter() - started:.1f} s in all")
+    return DiscoveredOption(option, f, data.size, time.perf_counter() - started)
+
+
 def discover_pinball_options(n_options: int, *, config: PinballConfig | str = "pinball_medium_gp1",
                              discovery: PinballDiscoveryConfig = PinballDiscoveryConfig(),
                              eigen: EigenConfig = EigenConfig(eta=1.0),
@@ -178,31 +200,18 @@ def discover_pinball_options(n_options: int, *, config: PinballConfig | str = "p
     previous = None   # the cache key of the option before this one: keys pin the whole chain
     for i in tqdm(range(n_options), desc="discover options", unit="option",
                   disable=not progress):
-        started = time.perf_counter()
         options = tuple(d.option for d in found)
         f_parts = eigenfunction_parts(config, discovery, eigen, seed, i, previous)
         option_parts = {"f": f_parts, "discovery": to_dict(discovery), "q": to_dict(q)}
 
-        def build(i=i, options=options, f_parts=f_parts, started=started):
-            data, f = sample_and_learn_f(config, options, discovery, eigen, seed, i,
-                                         cache=cache, f_parts=f_parts, log=log,
-                                         progress=progress)
-            option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
-                                     start_obs=config.start_state[None],
-                                     rng=np.random.default_rng([seed, 8, i]),
-                                     reward=discovery.option_reward,
-                                     max_steps=discovery.option_cap)
-            fit = getattr(option.policy, "info", None) or {}
-            log(f"option {i + 1}: {data.size} transitions, threshold {option.threshold:.4f}, "
-                f"policy {fit}, {time.perf_counter() - started:.1f} s in all")
-            return DiscoveredOption(option, f, data.size, time.perf_counter() - started), \
-                save_kwargs
-
+        build = functools.partial(build_pinball_option, config, options, discovery, eigen,
+                                  learner, seed, i, cache=cache, f_parts=f_parts, log=log,
+                                  progress=progress)
         if cache is None:
-            found.append(build()[0])
+            found.append(build())
         else:
             misses = cache.misses
-            found.append(cache.option(option_parts, config.name, build))
+            found.append(cache.option(option_parts, config.name, build, save_kwargs))
             if cache.misses == misses:
                 log(f"option {i + 1}: read from the cache")
         previous = option_key(option_parts)
