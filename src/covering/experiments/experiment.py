@@ -38,18 +38,20 @@ EXPERIMENTS = {
 PAPER_BUDGET = 5   # seeds the paper averages over; the tables give these beside all seeds
 
 
-def _ci(d: dict) -> str:
+def _ci(d: dict, n: bool = False) -> str:
+    count = f", n = {d['n']}" if n else ""
     if d["n"] < 2:
         return f"{d['mean']:.3f} (n = 1)" if d["n"] else "-"
-    return f"{d['mean']:.3f} ± {d['std']:.3f} [{d['ci_low']:.3f}, {d['ci_high']:.3f}]"
+    return f"{d['mean']:.3f} ± {d['std']:.3f} [{d['ci_low']:.3f}, {d['ci_high']:.3f}]{count}"
 
 
 def _seed_sets(results) -> list[tuple[str, set]]:
     """The paper's budget (the spec's first 5 seeds) and every seed, when there are more."""
     seeds = list(results.sweep["seeds"])
-    sets = [(f"{min(len(seeds), PAPER_BUDGET)} seeds", set(seeds[:PAPER_BUDGET]))]
+    sets = [(f"seeds {seeds[0]}-{seeds[min(len(seeds), PAPER_BUDGET) - 1]}",
+             set(seeds[:PAPER_BUDGET]))]
     if len(seeds) > PAPER_BUDGET:
-        sets.append((f"{len(seeds)} seeds", set(seeds)))
+        sets.append(("all seeds", set(seeds)))
     return sets
 
 
@@ -74,7 +76,7 @@ def agent_table(root: Path, baselines: tuple[str, ...] = ("flat", "base-pretrain
         f"p vs {b} ({' / '.join(name for name, _ in sets)})" for b in present]
     lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
     for agent, runs in grouped.items():
-        cells = [_ci(describe(_metric(runs, "mean_return", seeds))) for _, seeds in sets]
+        cells = [_ci(describe(_metric(runs, "mean_return", seeds)), n=True) for _, seeds in sets]
         for b in present:
             cells.append("-" if agent == b else " / ".join(
                 _p(_metric(runs, "mean_return", seeds),
@@ -92,7 +94,7 @@ def table1(root: Path) -> str:
     for key, runs in groups(results).items():
         k = float(key[0])
         paper = PAPER_TABLE1.get(k)
-        cells = [_ci(describe(_metric(runs, "mean_return", seeds))) for _, seeds in sets]
+        cells = [_ci(describe(_metric(runs, "mean_return", seeds)), n=True) for _, seeds in sets]
         lines.append(f"| {k:g} | " + " | ".join(cells) + " | "
                      + (f"{paper[0]} ± {paper[1]}" if paper else "-") + " |")
     return "\n".join(lines)
