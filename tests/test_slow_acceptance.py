@@ -40,3 +40,17 @@ def test_pinball_options_reach_their_termination_sets_at_a_reduced_budget(tmp_pa
     (run,) = load_results(tmp_path / "out").runs
     assert run["metrics"]["option1_picked"] > 10
     assert run["metrics"]["option1_reached_fraction"] > 0.8
+
+
+@pytest.mark.slow
+def test_first_pinball_option_reaches_its_set_from_the_start(tmp_path, capsys):
+    """The paper's budget for one option (100 trajectories, f in 4000 steps), k = 10: fitted
+    Q-iteration on the goal reward reaches the set in >= 90% of 20 noisy runs from the start."""
+    import json
+
+    from covering.cli import main
+
+    assert main(["discover", "--options", "1", "--k", "10", "--seed", "2", "--out",
+                 str(tmp_path / "options"), "--no-progress", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert result["reach_rate"][0] >= 0.9
