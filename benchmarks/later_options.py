@@ -20,38 +20,21 @@ import numpy as np
 import torch
 
 from covering.cache import DiscoveryCache, option_key
-from covering.config import EigenConfig, PinballDiscoveryConfig, QConfig, to_dict
+from covering.config import EigenConfig, PinballDiscoveryConfig, QConfig
 from covering.discovery import (
     discover_pinball_options,
     eigenfunction_parts,
     option_learner,
+    option_parts,
     pinball_basis,
     sample_and_learn_f,
 )
 from covering.envs.pinball.config import load_config
-from covering.envs.pinball.physics import step_batch
+from covering.option_diagnostics import reach_trials
 from covering.options import build_option
 
 VARIANTS = {"default (order 3, ridge 1e-3)": (3, 1e-3), "ridge 1e-5": (3, 1e-5),
             "order 4": (4, 1e-3)}
-
-
-def reach_from(config, option, states: np.ndarray) -> float:
-    """Share of greedy runs from `states` that enter the termination set within the cap."""
-    states = states.copy()
-    running = ~option.termination(states)
-    reached = ~running
-    for _ in range(option.max_steps):
-        if not running.any():
-            break
-        actions = np.zeros(len(states), dtype=np.int64)
-        actions[running] = option.policy(states[running])
-        nxt, goal = step_batch(states, actions, config.geometry)
-        states = np.where(running[:, None], nxt, states)
-        arrived = running & option.termination(states)
-        reached |= arrived
-        running &= ~arrived & ~goal
-    return float(reached.mean())
 
 
 def main() -> None:
@@ -70,9 +53,7 @@ def main() -> None:
                                      seed=args.seed, cache=cache)
     previous = None
     for i in range(index):
-        previous = option_key({"f": eigenfunction_parts(config, discovery, eigen, args.seed, i,
-                                                        previous),
-                               "discovery": to_dict(discovery), "q": to_dict(q)})
+        previous = option_key(option_parts(config, discovery, eigen, q, args.seed, i, previous))
     data, f = sample_and_learn_f(config, tuple(d.option for d in found), discovery, eigen,
                                  args.seed, index, cache=cache,
                                  f_parts=eigenfunction_parts(config, discovery, eigen, args.seed,
@@ -87,10 +68,11 @@ def main() -> None:
         seconds = time.perf_counter() - started
         inside = data.obs[option.initiation(data.obs)]
         starts = inside[rng.choice(len(inside), 100, replace=False)]
+        reached = [reach_trials(config, option, rng, epsilon=0.0, starts=s).reached.mean()
+                   for s in (starts, config.start_state[None])]
         print(f"seed {args.seed} option {args.option} k {args.k:g} {name}: fit {option.policy.info}"
               f" in {seconds:.1f} s; reaches its set from 100 initiation states "
-              f"{reach_from(config, option, starts):.2f}, from the start "
-              f"{reach_from(config, option, config.start_state[None]):.0f}", flush=True)
+              f"{reached[0]:.2f}, from the start {reached[1]:.0f}", flush=True)
 
 
 if __name__ == "__main__":

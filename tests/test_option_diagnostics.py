@@ -53,3 +53,12 @@ def test_option_diagnostics_keys(pinball):
     assert set(result) == {"reach_rate", "reach_steps_median", "near_goal_without",
                            "near_goal_with", "coverage_without", "coverage_with"}
     assert len(result["reach_rate"]) == 1 and 0 <= result["reach_rate"][0] <= 1
+
+
+def test_reach_trials_from_given_states(pinball):
+    starts = np.array([[0.5, 0.5, 0.0, 0.0], [0.2, 0.9, 0.0, 0.0]])
+    trials = reach_trials(pinball, option(lambda s: s[:, 1] < 0.6, max_steps=5),
+                          np.random.default_rng(0), epsilon=0.0, starts=starts)
+    # the first state is already in the set; the second, at rest, cannot get there in 5 steps
+    np.testing.assert_array_equal(trials.reached, [True, False])
+    np.testing.assert_array_equal(trials.steps, [0, 5])

@@ -142,6 +142,13 @@ def eigenfunction_parts(config: PinballConfig, discovery: PinballDiscoveryConfig
             "seed": seed, "index": index, "previous": previous}
 
 
+def option_parts(config: PinballConfig, discovery: PinballDiscoveryConfig, eigen: EigenConfig,
+                 q: QConfig, seed: int, index: int, previous: str | None) -> dict:
+    """What option `index` depends on: its f's parts and its own settings."""
+    return {"f": eigenfunction_parts(config, discovery, eigen, seed, index, previous),
+            "discovery": to_dict(discovery), "q": to_dict(q)}
+
+
 def sample_and_learn_f(config: PinballConfig, options: tuple[Option, ...],
                        discovery: PinballDiscoveryConfig, eigen: EigenConfig, seed: int,
                        index: int, *, cache: DiscoveryCache | None = None,
@@ -201,20 +208,18 @@ def discover_pinball_options(n_options: int, *, config: PinballConfig | str = "p
     for i in tqdm(range(n_options), desc="discover options", unit="option",
                   disable=not progress):
         options = tuple(d.option for d in found)
-        f_parts = eigenfunction_parts(config, discovery, eigen, seed, i, previous)
-        option_parts = {"f": f_parts, "discovery": to_dict(discovery), "q": to_dict(q)}
-
+        parts = option_parts(config, discovery, eigen, q, seed, i, previous)
         build = functools.partial(build_pinball_option, config, options, discovery, eigen,
-                                  learner, seed, i, cache=cache, f_parts=f_parts, log=log,
+                                  learner, seed, i, cache=cache, f_parts=parts["f"], log=log,
                                   progress=progress)
         if cache is None:
             found.append(build())
         else:
             misses = cache.misses
-            found.append(cache.option(option_parts, config.name, build, save_kwargs))
+            found.append(cache.option(parts, config.name, build, save_kwargs))
             if cache.misses == misses:
                 log(f"option {i + 1}: read from the cache")
-        previous = option_key(option_parts)
+        previous = option_key(parts)
     return found
 
 

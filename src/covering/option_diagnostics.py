@@ -28,15 +28,18 @@ class ReachTrials(NamedTuple):
 
 
 def reach_trials(config: PinballConfig, option: Option, rng: np.random.Generator, *,
-                 tries: int = 20, epsilon: float = 0.05,
-                 max_steps: int | None = None) -> ReachTrials:
-    """Run `option` from the start `tries` times at once, each step a uniformly random
-    primitive with probability `epsilon`, until its termination set, the goal or `max_steps`
-    (default: the option's cap, else 1000)."""
+                 tries: int = 20, epsilon: float = 0.05, max_steps: int | None = None,
+                 starts: np.ndarray | None = None) -> ReachTrials:
+    """Run `option` `tries` times at once from the start (or once from each of `starts`),
+    each step a uniformly random primitive with probability `epsilon`, until its termination
+    set, the goal or `max_steps` (default: the option's cap, else 1000)."""
+    if starts is not None:
+        tries = len(starts)
     if tries < 1 or not 0 <= epsilon <= 1:
         raise ValueError(f"need tries >= 1 and epsilon in [0, 1], got {tries}, {epsilon}")
     limit = int(max_steps or option.max_steps or 1000)
-    states = np.tile(config.start_state, (tries, 1))
+    states = np.tile(config.start_state, (tries, 1)) if starts is None \
+        else np.array(starts, dtype=np.float64)
     positions = np.full((tries, limit + 1, 2), np.nan)
     positions[:, 0] = states[:, :2]
     reached = np.asarray(option.termination(states), dtype=bool).copy()
