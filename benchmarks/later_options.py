@@ -3,11 +3,13 @@
 Rebuilds option INDEX of one seed at percentile K on the data discovery samples for it (the
 earlier options and the f are read from the discovery cache, or computed), with fitted
 Q-iteration on the goal reward in three variants: the default (Fourier order 3, ridge 1e-3),
-ridge 1e-5, and Fourier order 4 (625 features). Each option then runs greedily, with its
+ridge 1e-5, and Fourier order 4 (625 features), and with offline double DQN on the same reward
+(a nonlinear value; `DQN` below). Each option then runs greedily, with its
 200-step cap, from 100 states of its own initiation set drawn from the data (a stand-in for
 where the agent calls it) and from the start. Prints one line per variant:
 
-    python benchmarks/later_options.py --seed 1 --option 3 --k 10 --cache runs/discovery-cache
+    python benchmarks/later_options.py --seed 1 --option 3 --k 10 --cache runs/discovery-cache \
+        [--variants default dqn]
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 import torch
 
 from covering.cache import DiscoveryCache, option_key
-from covering.config import EigenConfig, PinballDiscoveryConfig, QConfig
+from covering.config import DQNConfig, EigenConfig, PinballDiscoveryConfig, QConfig
 from covering.discovery import (
     discover_pinball_options,
     eigenfunction_parts,
@@ -30,11 +32,29 @@ from covering.discovery import (
     sample_and_learn_f,
 )
 from covering.envs.pinball.config import load_config
+from covering.envs.pinball.env import observation_space
+from covering.envs.pinball.physics import N_ACTIONS
+from covering.learners.dqn import DQNPolicyLearner
 from covering.option_diagnostics import reach_trials
 from covering.options import build_option
 
-VARIANTS = {"default (order 3, ridge 1e-3)": (3, 1e-3), "ridge 1e-5": (3, 1e-5),
-            "order 4": (4, 1e-3)}
+FITTED_Q = {"default": (3, 1e-3, 0.99), "ridge-1e-5": (3, 1e-5, 0.99), "order-4": (4, 1e-3, 0.99),
+            "gamma-0.95": (3, 1e-3, 0.95), "gamma-0.9": (3, 1e-3, 0.9)}
+# A small net with a fast target, so that value crosses a route of a hundred steps within the
+# budget: the paper's high-level settings (2 x 400, batch norm, Adam 1e-4, tau 0.001) move
+# the target 20 times in 20,000 updates.
+DQN = DQNConfig(hidden=(128, 128), batch_norm=False, lr=1e-3, batch_size=256, tau=0.01,
+                gamma=0.99, train_steps=30000)
+
+
+def learner_for(name: str, config, discovery: PinballDiscoveryConfig, q: QConfig):
+    if name == "dqn":
+        space = observation_space(config)
+        return DQNPolicyLearner(N_ACTIONS, tuple(space.low), tuple(space.high), DQN,
+                                bounds=(0.0, 1.0))
+    order, ridge, gamma = FITTED_Q[name]
+    return option_learner(pinball_basis(config, order),
+                          dataclasses.replace(discovery, ridge=ridge, option_gamma=gamma), q)
 
 
 def main() -> None:
@@ -43,6 +63,8 @@ def main() -> None:
     parser.add_argument("--option", type=int, default=3, help="1-based index of the option")
     parser.add_argument("--k", type=float, default=10.0)
     parser.add_argument("--cache", default=None)
+    parser.add_argument("--variants", nargs="+", default=["default", "ridge-1e-5", "order-4"],
+                        choices=[*FITTED_Q, "dqn"])
     args = parser.parse_args()
     torch.set_num_threads(1)
     config, eigen, q = load_config("pinball_medium_gp1"), EigenConfig(eta=1.0), QConfig()
@@ -58,10 +80,9 @@ def main() -> None:
                                  args.seed, index, cache=cache,
                                  f_parts=eigenfunction_parts(config, discovery, eigen, args.seed,
                                                              index, previous))
-    for name, (order, ridge) in VARIANTS.items():
+    for name in args.variants:
         rng = np.random.default_rng(0)
-        learner = option_learner(pinball_basis(config, order),
-                                 dataclasses.replace(discovery, ridge=ridge), q)
+        learner = learner_for(name, config, discovery, q)
         started = time.perf_counter()
         option, _ = build_option(data, f, args.k, learner, start_obs=config.start_state[None],
                                  reward="goal", max_steps=discovery.option_cap, rng=rng)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from mdps import GAMMA, chain_dataset, chain_q_star, corridor_data, walk_corridor
 
 from covering.features import FourierBasis
 from covering.learners.fitted_q import (
@@ -10,34 +11,6 @@ from covering.learners.fitted_q import (
     fitted_q_iteration,
 )
 from covering.options import build_option
-from covering.types import Transitions
-
-GAMMA = 0.9
-
-
-def chain_dataset(n_states: int = 6):
-    """A deterministic chain 0 .. n-1, actions 0 = left (wall at 0) and 1 = right; entering
-    the last state pays 1 and ends. Every (state, action) appears once; one-hot features."""
-    states, actions, next_states = [], [], []
-    for s in range(n_states - 1):
-        for a in (0, 1):
-            states.append(s)
-            actions.append(a)
-            next_states.append(max(s - 1, 0) if a == 0 else s + 1)
-    states, actions, next_states = map(np.array, (states, actions, next_states))
-    eye = np.eye(n_states)
-    terminal = next_states == n_states - 1
-    return eye[states], actions, terminal.astype(float), eye[next_states], terminal
-
-
-def chain_q_star(n_states: int = 6) -> np.ndarray:
-    """Q*(s, a) by hand: right from s reaches the end in n - 1 - s steps, paying gamma^(steps
-    - 1); left first moves to max(s - 1, 0)."""
-    v = np.array([GAMMA ** (n_states - 2 - s) for s in range(n_states - 1)])
-    q = np.zeros((n_states - 1, 2))
-    q[:, 1] = v
-    q[:, 0] = [GAMMA * v[max(s - 1, 0)] for s in range(n_states - 1)]
-    return q
 
 
 def test_bellman_targets_by_hand():
@@ -118,17 +91,10 @@ def test_goal_reward_option_walks_a_corridor_to_its_set():
     """A 1-d corridor x in [0, 1], actions -0.05 / +0.05; f = x, so the termination set is
     the low end. Fitted Q on the goal reward must lead every start there."""
     rng = np.random.default_rng(0)
-    obs = rng.uniform(0, 1, size=(4000, 1))
-    action = rng.integers(0, 2, size=4000)
-    next_obs = np.clip(obs + np.where(action == 1, 0.05, -0.05)[:, None], 0, 1)
-    data = Transitions(obs, action, next_obs, np.zeros(4000, dtype=bool))
+    data = corridor_data(rng)
     learner = FittedQPolicyLearner(FourierBasis([0.0], [1.0], order=5), 2, gamma=0.99,
                                    bounds=(0.0, 1.0))
     option, _ = build_option(data, lambda x: x[:, 0], 10, learner, orient="none",
                              reward="goal", rng=rng)
     assert option.policy.info["converged"]
-    x = np.linspace(option.threshold + 0.01, 1.0, 50)[:, None]
-    for _ in range(25):   # the far end is 18 steps away
-        x = np.where(option.termination(x)[:, None], x,
-                     np.clip(x + np.where(option.policy(x) == 1, 0.05, -0.05)[:, None], 0, 1))
-    assert option.termination(x).all()
+    assert option.termination(walk_corridor(option, steps=25)).all()   # 18 steps at most

@@ -150,6 +150,33 @@ class QConfig:
 
 
 @dataclass(frozen=True)
+class DQNConfig:
+    """Double DQN (van Hasselt et al. 2016); defaults are the paper's high-level network and
+    settings for the point tasks (Appendix A.2): 2 x 400 with batch norm, Adam 1e-4, batch 64,
+    a target network that tracks at rate 0.001 per step, epsilon 0.05."""
+
+    hidden: tuple[int, ...] = arg((400, 400), "hidden layer widths of the Q-network")
+    batch_norm: bool = arg(True, "batch normalisation before each hidden ReLU")
+    lr: float = arg(1e-4, "Adam learning rate")
+    batch_size: int = arg(64, "transitions per update")
+    tau: float = arg(0.001, "target network update rate per step (1 copies the online net)")
+    gamma: float = arg(0.99, "discount")
+    epsilon: float = arg(0.05, "exploration rate of epsilon-greedy")
+    train_steps: int = arg(20000, "updates of an offline fit (Algorithm 1, line 6)")
+    huber: bool = arg(True, "Huber loss on the TD error (squared error when False)")
+
+    def __post_init__(self):
+        _require(len(self.hidden) >= 1 and all(h > 0 for h in self.hidden),
+                 f"hidden must list positive layer widths, got {self.hidden}")
+        _require(self.lr > 0, f"lr must be positive, got {self.lr}")
+        _require(self.batch_size > 1, f"batch_size must be at least 2, got {self.batch_size}")
+        _require(0 < self.tau <= 1, f"tau must be in (0, 1], got {self.tau}")
+        _require(0 <= self.gamma < 1, f"gamma must be in [0, 1), got {self.gamma}")
+        _require(0 <= self.epsilon <= 1, f"epsilon must be in [0, 1], got {self.epsilon}")
+        _require(self.train_steps > 0, f"train_steps must be positive, got {self.train_steps}")
+
+
+@dataclass(frozen=True)
 class EigenRunConfig:
     """One eigenfunction-quality run: sample walks on a map, learn f, compare it with the exact
     Fiedler vector (the `eigen` task of `covering sweep`, and `covering eigen`)."""

@@ -9,7 +9,6 @@ P) and repulsive states u, v independently from the dataset's states. The return
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,8 @@ from tqdm.auto import tqdm
 import covering
 from covering import laplacian
 from covering.config import EigenConfig, from_dict, to_dict
-from covering.io import CheckpointError, atomic_write_json, load_tensors, read_json, save_tensors
+from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
+from covering.nets import cnn, mlp, reset_parameters
 from covering.types import Transitions
 
 FORMAT = "covering.eigenfunction/1"
@@ -51,30 +51,6 @@ def check_transitions(data: Transitions) -> None:
 
 # --- network --------------------------------------------------------------------------------
 
-def _mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int) -> nn.Sequential:
-    layers, width = [], in_dim
-    for h in hidden:
-        layers += [nn.Linear(width, h), nn.ReLU()]
-        width = h
-    layers.append(nn.Linear(width, out_dim))
-    return nn.Sequential(*layers)
-
-
-def _cnn(shape: tuple[int, ...], hidden: tuple[int, ...], out_dim: int) -> nn.Sequential:
-    """The paper's Atari torso (32 8x8/4, 64 4x4/2, fc) for large images; 3x3 convs for small."""
-    height, width, channels = shape
-    if min(height, width) >= 36:
-        convs = [nn.Conv2d(channels, 32, 8, stride=4), nn.ReLU(),
-                 nn.Conv2d(32, 64, 4, stride=2), nn.ReLU()]
-    else:
-        convs = [nn.Conv2d(channels, 16, 3, padding=1), nn.ReLU(),
-                 nn.Conv2d(16, 32, 3, stride=2, padding=1), nn.ReLU()]
-    torso = nn.Sequential(*convs, nn.Flatten())
-    with torch.no_grad():
-        flat = torso(torch.zeros(1, channels, height, width)).shape[1]
-    return nn.Sequential(torso, _mlp(flat, hidden, out_dim))
-
-
 class EigenNet(nn.Module):
     """Observations -> d_learned function values; normalises inputs itself."""
 
@@ -86,8 +62,8 @@ class EigenNet(nn.Module):
         if len(obs_shape) not in (1, 3):
             raise DatasetError(f"observations must be vectors (D,) or images (H, W, C), got "
                                f"shape {obs_shape}")
-        self.body = (_cnn(self.obs_shape, hidden, out_dim) if self.is_image
-                     else _mlp(obs_shape[0], hidden, out_dim))
+        self.body = (cnn(self.obs_shape, hidden, out_dim) if self.is_image
+                     else mlp(obs_shape[0], hidden, out_dim))
         self.register_buffer("obs_mean", torch.as_tensor(obs_mean, dtype=torch.float32))
         self.register_buffer("obs_std", torch.as_tensor(obs_std, dtype=torch.float32))
 
@@ -99,12 +75,7 @@ class EigenNet(nn.Module):
 
     def reset_parameters(self, generator: torch.Generator) -> None:
         """PyTorch's default init, drawn from an explicit generator."""
-        for module in self.modules():
-            if isinstance(module, nn.Linear | nn.Conv2d):
-                nn.init.kaiming_uniform_(module.weight, a=math.sqrt(5), generator=generator)
-                fan_in = module.weight[0].numel()
-                bound = 1 / math.sqrt(fan_in)
-                nn.init.uniform_(module.bias, -bound, bound, generator=generator)
+        reset_parameters(self, generator)
 
 
 def _normalisation(obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -182,11 +153,8 @@ class Eigenfunction:
     @classmethod
     def load(cls, directory: str | Path) -> Eigenfunction:
         directory = Path(directory)
-        meta = read_json(directory / "eigenfunction.json")
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-            raise CheckpointError(f"{directory} does not hold an eigenfunction saved by covering "
-                                  f"(format {FORMAT}); save it with Eigenfunction.save")
-        tensors = load_tensors(directory / "eigenfunction.safetensors")
+        meta, tensors = read_checkpoint(directory, "eigenfunction", FORMAT, "an eigenfunction",
+                                        "save it with Eigenfunction.save")
         try:
             config = from_dict(EigenConfig, meta["config"])
             obs_shape = tuple(meta["obs_shape"])

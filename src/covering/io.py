@@ -71,3 +71,15 @@ def load_tensors(path: str | Path) -> dict[str, torch.Tensor]:
     except (SafetensorError, ValueError, RuntimeError) as err:
         raise CheckpointError(f"{path} is not a valid safetensors file ({err}): the file is "
                               "corrupted, save it again") from None
+
+
+def read_checkpoint(directory: Path, name: str, fmt: str, what: str,
+                    fix: str) -> tuple[dict, dict[str, torch.Tensor]]:
+    """The metadata and tensors saved as DIR/NAME.json and DIR/NAME.safetensors, refused with
+    a one-line message unless the JSON says format `fmt` (`what` names the object, `fix` says
+    what to do)."""
+    meta = read_json(directory / f"{name}.json")
+    if not isinstance(meta, dict) or meta.get("format") != fmt:
+        raise CheckpointError(f"{directory} does not hold {what} saved by covering (format "
+                              f"{fmt}); {fix}")
+    return meta, load_tensors(directory / f"{name}.safetensors")

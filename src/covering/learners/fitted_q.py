@@ -8,13 +8,14 @@ For a dataset of transitions (phi_t, a_t, r_t, phi_t+1, terminal_t), iterate
     w_a      = (Phi_a^T Phi_a + ridge * n_a * I)^-1 Phi_a^T y_a            (least squares)
 
 until the targets stop moving. The matrix of each action is the same every iteration, so it is
-factored once (Cholesky) and reused; one iteration costs a product of the next-state features
-with the weights and one triangular solve per action.
+factored once (Cholesky) and reused; one iteration is one pass over the features (each row's
+target needs max Q of the row below, its next state, and its own features then go into the
+right-hand side) and one triangular solve per action.
 
 Why here: one pass of SGD Q-learning with steps capped at alpha moves Q about one Bellman
 backup per 10 passes, so an option whose termination set lies hundreds of steps away learns
 nothing before its budget ends (docs/results/option_learner.md). Fitted Q-iteration makes a
-full backup per iteration at the cost of a few matrix products.
+full backup per iteration at the cost of one pass over the features.
 """
 
 from __future__ import annotations
@@ -39,27 +40,43 @@ class FittedQResult:
 
 
 @numba.njit(cache=True, fastmath=True)
-def _state_max(phi, weights, out):
-    """out[i] = max_a w_a . phi_i, one pass over the (float32) features."""
-    for i in range(phi.shape[0]):
-        best = np.float32(-np.inf)
-        for a in range(weights.shape[0]):
-            q = np.float32(0.0)
-            for f in range(phi.shape[1]):
-                q += weights[a, f] * phi[i, f]
-            best = max(best, q)
-        out[i] = best
+def _row_max(phi, i, weights):
+    """max_a w_a . phi_i over float32 features."""
+    best = np.float32(-np.inf)
+    for a in range(weights.shape[0]):
+        q = np.float32(0.0)
+        for f in range(phi.shape[1]):
+            q += weights[a, f] * phi[i, f]
+        best = max(best, q)
+    return best
 
 
 @numba.njit(cache=True, fastmath=True)
-def _normal_rhs(phi, action, targets, rhs):
-    """rhs[a] = sum of targets[i] phi_i over the rows i of action a (Phi_a^T y_a)."""
+def _accumulate(row, y, phi, i):
+    """row += y phi_i."""
+    for f in range(phi.shape[1]):
+        row[f] += y * phi[i, f]
+
+
+@numba.njit(cache=True)
+def _bellman_pass(phi, weights, action, reward, terminal, follows, next_max, gamma, low, high,
+                  clip, targets, rhs):
+    """One iteration's targets and normal-equation right-hand sides in one pass over the
+    features: row i's target takes max Q of row i + 1 (its next state, where `follows[i]`;
+    else `next_max[i]`), and row i's features, just read, go into rhs[action[i]] (Phi_a^T y_a).
+    Writes the targets and returns the largest change of one. The target arithmetic is
+    numpy's (`bellman_targets`, then clip), without fused multiply-adds."""
     rhs[:] = 0.0
+    change = 0.0
     for i in range(phi.shape[0]):
-        row = rhs[action[i]]
-        y = targets[i]
-        for f in range(phi.shape[1]):
-            row[f] += y * phi[i, f]
+        best = np.float64(_row_max(phi, i + 1, weights)) if follows[i] else next_max[i]
+        y = reward[i] + gamma * (0.0 if terminal[i] else best)
+        if clip:
+            y = min(max(y, low), high)
+        change = max(change, abs(y - targets[i]))
+        targets[i] = y
+        _accumulate(rhs[action[i]], y, phi, i)
+    return change
 
 
 def bellman_targets(reward: np.ndarray, next_max: np.ndarray, terminal: np.ndarray,
@@ -95,32 +112,27 @@ def fitted_q_iteration(phi: np.ndarray, action: np.ndarray, reward: np.ndarray,
         factors.append(scipy.linalg.cho_factor(block.T @ block + ridge * max(len(block), 1)
                                                * np.eye(n_features)))
     # Transitions of a trajectory continue one another, so most next states are the next row's
-    # state, whose max Q an iteration computes anyway: it reads the features once (float32,
-    # the products' rounding is far below tol). The few other next states, the segment ends,
-    # get a matrix of their own.
+    # state, whose max Q the pass reads beside that row's own update: an iteration reads the
+    # features once (float32, the products' rounding is far below tol). The few other next
+    # states, the segment ends, get a matrix of their own.
     follows = np.zeros(n, dtype=bool)
     follows[:-1] = np.all(next_phi[:-1] == phi[1:], axis=1)
     others = np.flatnonzero(~follows)
     phi32 = np.ascontiguousarray(phi, dtype=np.float32)
     other_phi = np.ascontiguousarray(next_phi[others], dtype=np.float32)
     reward = np.asarray(reward, dtype=np.float64)
+    terminal = np.asarray(terminal, dtype=np.bool_)
+    low, high = (-np.inf, np.inf) if bounds is None else map(float, bounds)
     weights = np.zeros((n_actions, n_features))
     targets = np.zeros(n)
-    state_max = np.empty(n, dtype=np.float32)
-    next_max = np.empty(n)
+    next_max = np.zeros(n)
     rhs = np.zeros((n_actions, n_features))
     change = np.inf
     for iteration in range(1, max_iterations + 1):
         weights32 = weights.astype(np.float32)
-        _state_max(phi32, weights32, state_max)
-        next_max[:-1] = state_max[1:]
         next_max[others] = (other_phi @ weights32.T).max(axis=1)
-        new_targets = bellman_targets(reward, next_max, terminal, gamma)
-        if bounds is not None:
-            np.clip(new_targets, bounds[0], bounds[1], out=new_targets)
-        change = float(np.abs(new_targets - targets).max())
-        targets = new_targets
-        _normal_rhs(phi32, action, targets, rhs)
+        change = _bellman_pass(phi32, weights32, action, reward, terminal, follows, next_max,
+                               gamma, low, high, bounds is not None, targets, rhs)
         for a in range(n_actions):
             weights[a] = scipy.linalg.cho_solve(factors[a], rhs[a])
         if change <= tol * max(float(np.abs(targets).max()), 1e-12):

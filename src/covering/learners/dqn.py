@@ -1,0 +1,229 @@
+"""Double DQN (van Hasselt, Guez & Silver 2016) over vector observations: the deep value
+learner of the point tasks' high level and of options whose routes a linear value cannot carry.
+
+For a batch of transitions (s, a, R, d, s'), with d the discount to s' (gamma^tau for an action
+that ran tau steps, 0 when s' is terminal),
+
+    a*     = argmax_b Q_online(s', b)               (the online net picks the action ...)
+    y      = R + d * Q_target(s', a*)               (... the target net values it)
+    loss   = huber(Q_online(s, a) - y)
+    target <- (1 - tau) target + tau online         (after every update)
+
+The same update trains online (from a replay) and offline, from a fixed dataset with a given
+reward and terminal mask (Algorithm 1, line 6: `fit_offline`). Every random draw (the
+initial weights, the minibatches, exploration) comes from the generators it is handed, so one
+seed gives one run.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from covering.config import DQNConfig, from_dict, to_dict
+from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
+from covering.nets import mlp, reset_parameters
+from covering.types import Transitions
+
+FORMAT = "covering.dqn/1"
+
+
+def double_dqn_targets(reward: torch.Tensor, discount: torch.Tensor, next_online: torch.Tensor,
+                       next_target: torch.Tensor,
+                       next_available: torch.Tensor | None = None) -> torch.Tensor:
+    """y = R + d * Q_target(s', argmax_b Q_online(s', b)), the argmax over the actions
+    available in s' (all when `next_available` is None)."""
+    if next_available is not None:
+        next_online = next_online.masked_fill(~next_available, -torch.inf)
+    best = next_online.argmax(dim=1, keepdim=True)
+    return reward + discount * next_target.gather(1, best).squeeze(1)
+
+
+class QNetwork(nn.Module):
+    """Observations -> one value per action, over inputs scaled to about [-1, 1]."""
+
+    def __init__(self, obs_dim: int, n_actions: int, config: DQNConfig,
+                 obs_low: np.ndarray, obs_high: np.ndarray):
+        super().__init__()
+        self.body = mlp(obs_dim, config.hidden, n_actions, batch_norm=config.batch_norm)
+        low, high = np.asarray(obs_low, np.float32), np.asarray(obs_high, np.float32)
+        self.register_buffer("centre", torch.as_tensor((low + high) / 2))
+        self.register_buffer("half_width", torch.as_tensor(np.maximum((high - low) / 2, 1e-6)))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.body((obs.float() - self.centre) / self.half_width)
+
+
+class DoubleDQN:
+    """The online and target Q-networks and their optimiser."""
+
+    def __init__(self, obs_dim: int, n_actions: int, config: DQNConfig = DQNConfig(), *,
+                 obs_low: np.ndarray, obs_high: np.ndarray, generator: torch.Generator):
+        self.config = config
+        self.n_actions = n_actions
+        self.online = QNetwork(obs_dim, n_actions, config, obs_low, obs_high)
+        reset_parameters(self.online, generator)
+        self.target = copy.deepcopy(self.online).eval()
+        self.target.requires_grad_(False)
+        self.optimiser = torch.optim.Adam(self.online.parameters(), lr=config.lr)
+        self.updates = 0
+        # the target's tensors that track the online net's (weights, batch-norm statistics),
+        # and the integer counters it copies
+        pairs = list(zip(self.target.state_dict().values(), self.online.state_dict().values(),
+                         strict=True))
+        floating = [(t, o) for t, o in pairs if t.dtype.is_floating_point]
+        self._tracked, self._tracking = [t for t, _ in floating], [o for _, o in floating]
+        self._counters = [(t, o) for t, o in pairs if not t.dtype.is_floating_point]
+
+    @property
+    def obs_dim(self) -> int:
+        return int(self.online.centre.shape[0])
+
+    def values(self, obs: np.ndarray) -> np.ndarray:
+        """Q_online(s, .) for a batch of observations (evaluation mode)."""
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
+            raise ValueError(f"expected observations of shape (N, {self.obs_dim}), got "
+                             f"{obs.shape}")
+        self.online.eval()
+        with torch.no_grad():
+            return self.online(torch.as_tensor(obs)).numpy().astype(np.float64)
+
+    def act(self, obs: np.ndarray, available: np.ndarray, rng: np.random.Generator,
+            epsilon: float | None = None) -> int:
+        """Epsilon-greedy over the available actions of one observation; ties go to a uniformly
+        random one."""
+        epsilon = self.config.epsilon if epsilon is None else epsilon
+        choices = np.flatnonzero(available)
+        if rng.random() < epsilon:
+            return int(rng.choice(choices))
+        q = self.values(np.asarray(obs)[None])[0][choices]
+        best = choices[q == q.max()]
+        return int(best[0] if best.size == 1 else rng.choice(best))
+
+    def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
+               discount: torch.Tensor, next_obs: torch.Tensor,
+               next_available: torch.Tensor | None = None,
+               bounds: tuple[float, float] | None = None) -> float:
+        """One double-DQN step on a minibatch (module docstring); returns the loss. `bounds`
+        clip the targets where the values are known to lie in a range."""
+        self.online.eval()
+        with torch.no_grad():
+            targets = double_dqn_targets(reward, discount, self.online(next_obs),
+                                         self.target(next_obs), next_available)
+            if bounds is not None:
+                targets.clamp_(*bounds)
+        self.online.train()
+        predicted = self.online(obs).gather(1, action[:, None]).squeeze(1)
+        loss = (nn.functional.smooth_l1_loss if self.config.huber
+                else nn.functional.mse_loss)(predicted, targets)
+        self.optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimiser.step()
+        with torch.no_grad():
+            torch._foreach_lerp_(self._tracked, self._tracking, self.config.tau)
+            for tracked, online in self._counters:
+                tracked.copy_(online)
+        self.updates += 1
+        return float(loss.detach())
+
+    def fit_offline(self, obs: np.ndarray, action: np.ndarray, reward: np.ndarray,
+                    next_obs: np.ndarray, terminal: np.ndarray, generator: torch.Generator,
+                    steps: int | None = None,
+                    bounds: tuple[float, float] | None = None) -> list[float]:
+        """`steps` (default `config.train_steps`) updates on minibatches drawn uniformly from a
+        fixed dataset; a terminal transition (its next state ends the episode or option) does
+        not bootstrap, and `bounds` clip the targets. Returns the loss of each update."""
+        n = len(action)
+        if n == 0:
+            raise ValueError("the dataset holds no transitions: sample some before fitting")
+        if not (np.isfinite(reward).all() and np.isfinite(obs).all()
+                and np.isfinite(next_obs).all()):
+            raise ValueError("the dataset holds NaN or infinite rewards or observations")
+        obs_t = torch.as_tensor(np.asarray(obs, np.float32))
+        next_t = torch.as_tensor(np.asarray(next_obs, np.float32))
+        action_t = torch.as_tensor(np.asarray(action, np.int64))
+        reward_t = torch.as_tensor(np.asarray(reward, np.float32))
+        discount_t = torch.as_tensor(np.where(terminal, 0.0, self.config.gamma),
+                                     dtype=torch.float32)
+        losses = []
+        for _ in range(self.config.train_steps if steps is None else steps):
+            i = torch.randint(n, (self.config.batch_size,), generator=generator)
+            losses.append(self.update(obs_t[i], action_t[i], reward_t[i], discount_t[i],
+                                      next_t[i], bounds=bounds))
+        return losses
+
+    # --- files: safetensors weights + JSON, written atomically; nothing is unpickled ---------
+
+    def save(self, directory: str | Path) -> None:
+        directory = Path(directory)
+        tensors = {f"online.{k}": v for k, v in self.online.state_dict().items()}
+        tensors.update({f"target.{k}": v for k, v in self.target.state_dict().items()})
+        save_tensors(directory / "dqn.safetensors", tensors)
+        atomic_write_json(directory / "dqn.json", {
+            "format": FORMAT, "obs_dim": self.obs_dim, "n_actions": self.n_actions,
+            "updates": self.updates, "config": to_dict(self.config)})
+
+    @classmethod
+    def load(cls, directory: str | Path) -> DoubleDQN:
+        directory = Path(directory)
+        meta, tensors = read_checkpoint(directory, "dqn", FORMAT, "a double DQN",
+                                        "give the directory DoubleDQN.save wrote")
+        try:
+            config = from_dict(DQNConfig, meta["config"])
+            dim = int(meta["obs_dim"])
+            dqn = cls(dim, int(meta["n_actions"]), config, obs_low=-np.ones(dim),
+                      obs_high=np.ones(dim), generator=torch.Generator().manual_seed(0))
+            for name, net in (("online", dqn.online), ("target", dqn.target)):
+                net.load_state_dict({k.removeprefix(f"{name}."): v for k, v in tensors.items()
+                                     if k.startswith(f"{name}.")})
+            dqn.updates = int(meta["updates"])
+        except (KeyError, TypeError, ValueError, RuntimeError) as err:
+            raise CheckpointError(f"{directory} is inconsistent ({err}): the files are "
+                                  "corrupted; train and save the network again") from None
+        return dqn
+
+
+@dataclass(frozen=True)
+class NetworkGreedyPolicy:
+    """The greedy policy of a double DQN over primitives: a batch of observations -> actions."""
+
+    dqn: DoubleDQN
+    info: dict | None = None   # how the fit went, for logs
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs)
+        values = self.dqn.values(obs.reshape(-1, self.dqn.obs_dim))
+        return np.argmax(values, axis=-1).reshape(obs.shape[:-1])
+
+
+@dataclass(frozen=True)
+class DQNPolicyLearner:
+    """Option policies by offline double DQN on a fixed dataset; a `PolicyLearner` for
+    `covering.options.build_option`. `obs_low` and `obs_high` bound the observations (the
+    network's input scaling), and `bounds` clip the targets (see `fitted_q_iteration`: the
+    goal reward's values lie in [0, 1]). Offline, bootstrapping from actions the data rarely
+    takes lets unclipped values run away."""
+
+    n_actions: int
+    obs_low: tuple[float, ...]
+    obs_high: tuple[float, ...]
+    config: DQNConfig = DQNConfig()
+    bounds: tuple[float, float] | None = None
+
+    def fit(self, data: Transitions, reward: np.ndarray, terminal: np.ndarray,
+            rng: np.random.Generator) -> NetworkGreedyPolicy:
+        generator = torch.Generator().manual_seed(int(rng.integers(2**62)))
+        dqn = DoubleDQN(data.obs.shape[1], self.n_actions, self.config,
+                        obs_low=np.array(self.obs_low), obs_high=np.array(self.obs_high),
+                        generator=generator)
+        losses = dqn.fit_offline(data.obs, data.action, reward, data.next_obs, terminal,
+                                 generator, bounds=self.bounds)
+        tail = losses[-max(1, len(losses) // 10):]
+        return NetworkGreedyPolicy(dqn, info={"updates": dqn.updates,
+                                              "final_loss": float(np.mean(tail))})
