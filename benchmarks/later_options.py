@@ -3,10 +3,11 @@
 Rebuilds option INDEX of one seed at percentile K on the data discovery samples for it (the
 earlier options and the f are read from the discovery cache, or computed), with fitted
 Q-iteration on the goal reward in three variants: the default (Fourier order 3, ridge 1e-3),
-ridge 1e-5, and Fourier order 4 (625 features), and with offline double DQN on the same reward
-(a nonlinear value; `DQN` below). Each option then runs greedily, with its
-200-step cap, from 100 states of its own initiation set drawn from the data (a stand-in for
-where the agent calls it) and from the start. Prints one line per variant:
+ridge 1e-5, Fourier order 4 (625 features), discounts 0.95 and 0.9; with offline double DQN on
+the same reward (a nonlinear value; `DQN` below); and with aggregated Q-iteration over grids of
+cells (`CELLS`), whose values do not generalise across walls. Each option then runs greedily,
+with its 200-step cap, from 100 states of its own initiation set drawn from the data (a
+stand-in for where the agent calls it) and from the start. Prints one line per variant:
 
     python benchmarks/later_options.py --seed 1 --option 3 --k 10 --cache runs/discovery-cache \
         [--variants default dqn]
@@ -34,6 +35,7 @@ from covering.discovery import (
 from covering.envs.pinball.config import load_config
 from covering.envs.pinball.env import observation_space
 from covering.envs.pinball.physics import N_ACTIONS
+from covering.learners.aggregated_q import AggregatedQPolicyLearner, GridCells
 from covering.learners.dqn import DQNPolicyLearner
 from covering.option_diagnostics import reach_trials
 from covering.options import build_option
@@ -47,9 +49,18 @@ DQN = DQNConfig(hidden=(128, 128), batch_norm=False, lr=1e-3, batch_size=256, ta
                 gamma=0.99, train_steps=30000)
 
 
+# cells of (x, y, xdot, ydot) for aggregated Q-iteration
+CELLS = {"cells-20x20x3x3": (20, 20, 3, 3), "cells-30x30x3x3": (30, 30, 3, 3),
+         "cells-20x20": (20, 20, 1, 1)}
+
+
 def learner_for(name: str, config, discovery: PinballDiscoveryConfig, q: QConfig):
+    space = observation_space(config)
+    if name in CELLS:
+        return AggregatedQPolicyLearner(GridCells(tuple(space.low), tuple(space.high),
+                                                  CELLS[name]), N_ACTIONS,
+                                        gamma=discovery.option_gamma, bounds=(0.0, 1.0))
     if name == "dqn":
-        space = observation_space(config)
         return DQNPolicyLearner(N_ACTIONS, tuple(space.low), tuple(space.high), DQN,
                                 bounds=(0.0, 1.0))
     order, ridge, gamma = FITTED_Q[name]
@@ -64,7 +75,7 @@ def main() -> None:
     parser.add_argument("--k", type=float, default=10.0)
     parser.add_argument("--cache", default=None)
     parser.add_argument("--variants", nargs="+", default=["default", "ridge-1e-5", "order-4"],
-                        choices=[*FITTED_Q, "dqn"])
+                        choices=[*FITTED_Q, *CELLS, "dqn"])
     args = parser.parse_args()
     torch.set_num_threads(1)
     config, eigen, q = load_config("pinball_medium_gp1"), EigenConfig(eta=1.0), QConfig()

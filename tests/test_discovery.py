@@ -7,11 +7,13 @@ import numpy as np
 import pytest
 from test_options import ColumnEigenfunction  # f = the column of an xy observation
 
-from covering.config import EigenConfig, QConfig
+from covering.config import EigenConfig, PinballDiscoveryConfig, QConfig
 from covering.discovery import (
     DiscoveredOption,
     coverage_cells,
+    option_learner,
     pinball_basis,
+    policy_record,
     sample_pinball,
     visited_fraction,
 )
@@ -120,3 +122,24 @@ def test_saved_options_round_trip_and_refusals(tmp_path, pinball, tiny_options):
         load_options(tmp_path / "opts", env=pinball.name)
     with pytest.raises(CheckpointError, match="missing"):
         load_options(tmp_path / "nothing", env=pinball.name)
+
+
+def test_cells_option_learner_saves_and_loads(tmp_path, pinball):
+    """The "cells" learner's options (a Q table over a grid of cells) round-trip through the
+    saved-options files like the linear ones."""
+    rng = np.random.default_rng(0)
+    data, _ = sample_pinball(pinball, (), 5, 200, rng)
+    f, _ = train_eigenfunction(data, EigenConfig(train_steps=5, batch_size=32, hidden=(4,)))
+    discovery = PinballDiscoveryConfig(option_learner="cells")
+    basis = pinball_basis(pinball, 3)
+    option, f = build_option(data, f, 30, option_learner(basis, discovery, QConfig()),
+                             orient="none", reward="goal", rng=rng, max_steps=50)
+    assert option.policy.info["converged"]
+    policy = policy_record(discovery, QConfig())
+    assert policy["bins"] == [20, 20, 3, 3]
+    save_options(tmp_path / "cells", [DiscoveredOption(option, f, data.size, 0.0)],
+                 env=pinball.name, basis=basis, policy=policy)
+    (loaded,), _ = load_options(tmp_path / "cells", env=pinball.name)
+    states = np.random.default_rng(2).uniform([0, 0, -1, -1], [1, 1, 1, 1], size=(200, 4))
+    np.testing.assert_array_equal(loaded.policy(states), option.policy(states))
+    np.testing.assert_array_equal(loaded.termination(states), option.termination(states))

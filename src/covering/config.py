@@ -239,7 +239,7 @@ class CoverTimeRunConfig:
                  f"walks must be >= 2 and max_steps >= 1, got {self.walks}, {self.max_steps}")
 
 
-OPTION_LEARNERS = ("fitted-q", "sgd")
+OPTION_LEARNERS = ("fitted-q", "sgd", "cells")
 OPTION_REWARDS = ("goal", "pseudo")
 
 
@@ -256,8 +256,9 @@ class PinballDiscoveryConfig:
                       choices=ORIENTATIONS)
     option_learner: str = arg("fitted-q", "how option policies are learned off-policy: "
                                           "fitted-q (fitted Q-iteration, exact ridge least "
-                                          "squares over the Fourier basis) or sgd (one-step "
-                                          "Q-learning, `passes` sweeps)",
+                                          "squares over the Fourier basis), sgd (one-step "
+                                          "Q-learning, `passes` sweeps) or cells (Q-iteration "
+                                          "over a 20 x 20 x 3 x 3 grid of cells)",
                               choices=OPTION_LEARNERS)
     option_reward: str = arg("goal", "reward of the option policies: goal (+1 on entering the "
                                      "termination set, terminal there) or pseudo (the paper's "

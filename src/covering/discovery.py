@@ -33,6 +33,7 @@ from covering.envs.pinball.config import PinballConfig, load_config
 from covering.envs.pinball.env import observation_space
 from covering.envs.pinball.physics import N_ACTIONS, step_batch
 from covering.features import FourierBasis
+from covering.learners.aggregated_q import AggregatedQPolicyLearner, GridCells
 from covering.learners.fitted_q import FittedQPolicyLearner
 from covering.learners.qlearning import FourierPolicyLearner
 from covering.options import DiscoveredOption, Option, PolicyLearner, build_option
@@ -46,14 +47,23 @@ def pinball_basis(config: PinballConfig, order: int) -> FourierBasis:
     return FourierBasis(space.low, space.high, order)
 
 
+# cells of (x, y, xdot, ydot) for the "cells" option learner: 0.05 of the unit square in
+# position, and slow / either way along each velocity axis
+CELL_BINS = (20, 20, 3, 3)
+
+
 def option_learner(basis: FourierBasis, discovery: PinballDiscoveryConfig,
                    q: QConfig) -> PolicyLearner:
     """The option policy learner the discovery config names. The goal reward's values lie in
-    [0, 1], so fitted Q-iteration clips its targets there."""
+    [0, 1], so the batch learners clip their targets there."""
+    bounds = (0.0, 1.0) if discovery.option_reward == "goal" else None
     if discovery.option_learner == "fitted-q":
-        bounds = (0.0, 1.0) if discovery.option_reward == "goal" else None
         return FittedQPolicyLearner(basis, N_ACTIONS, gamma=discovery.option_gamma,
                                     ridge=discovery.ridge, bounds=bounds)
+    if discovery.option_learner == "cells":
+        cells = GridCells(tuple(basis.low.tolist()), tuple(basis.high.tolist()), CELL_BINS)
+        return AggregatedQPolicyLearner(cells, N_ACTIONS, gamma=discovery.option_gamma,
+                                        bounds=bounds)
     return FourierPolicyLearner(basis, N_ACTIONS, dataclasses.replace(
         q, gamma=discovery.option_gamma), discovery.passes)
 
@@ -64,6 +74,8 @@ def policy_record(discovery: PinballDiscoveryConfig, q: QConfig) -> dict:
               "gamma": discovery.option_gamma, "order": q.order}
     if discovery.option_learner == "fitted-q":
         record["ridge"] = discovery.ridge
+    elif discovery.option_learner == "cells":
+        record["bins"] = list(CELL_BINS)
     else:
         record.update(alpha=q.alpha, passes=discovery.passes, normalised=q.normalised)
     return record

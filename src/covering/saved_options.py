@@ -4,7 +4,8 @@
                                      policies were learned (learner, reward, discount), and per
                                      option its threshold, k, duration cap and dataset size
     DIR/option-<i>/eigenfunction.*   f, oriented (safetensors weights + JSON)
-    DIR/option-<i>/policy.safetensors  the option policy's linear Q weights
+    DIR/option-<i>/policy.safetensors  the option policy: linear Q weights, or the Q table of a
+                                     grid of cells (`policy_kind`)
 
 Loading checks the format, the package version and the environment, so options are never
 silently used where they were not made. Nothing is unpickled.
@@ -22,6 +23,7 @@ from covering.config import QConfig
 from covering.eigenfunction import Eigenfunction
 from covering.features import FourierBasis
 from covering.io import CheckpointError, atomic_write_json, load_tensors, read_json, save_tensors
+from covering.learners.aggregated_q import CellGreedyPolicy, GridCells
 from covering.learners.qlearning import LinearGreedyPolicy, LinearQ
 from covering.options import DiscoveredOption, threshold_option
 
@@ -38,15 +40,38 @@ def save_options(directory: str | Path, found, *, env: str, basis: FourierBasis,
     entries = []
     for i, d in enumerate(found):
         d.eigenfunction.save(directory / f"option-{i}")
-        save_tensors(directory / f"option-{i}" / "policy.safetensors",
-                     {"weights": torch.as_tensor(d.option.policy.q.weights)})
+        kind, tensors, described = policy_tensors(d.option.policy)
+        save_tensors(directory / f"option-{i}" / "policy.safetensors", tensors)
         entries.append({"threshold": d.option.threshold, "k": d.option.k,
                         "inclusive": d.option.inclusive, "max_steps": d.option.max_steps,
-                        "data_size": d.data_size, "seconds": d.seconds})
+                        "data_size": d.data_size, "seconds": d.seconds,
+                        "policy_kind": kind, **described})
     # options.json last: a directory without it is incomplete and is refused on load
     atomic_write_json(directory / "options.json", {
         "format": FORMAT, "version": covering.__version__, "env": env,
         "basis": basis.to_dict(), "policy": dict(policy), "options": entries, **(extra or {})})
+
+
+def policy_tensors(policy) -> tuple[str, dict[str, torch.Tensor], dict]:
+    """An option policy as its kind, its tensors and what else rebuilds it (JSON)."""
+    if isinstance(policy, CellGreedyPolicy):
+        cells = policy.cells
+        return "cells", {"q": torch.as_tensor(policy.q)}, {
+            "cells": {"low": list(cells.low), "high": list(cells.high), "bins": list(cells.bins)}}
+    return "linear", {"weights": torch.as_tensor(policy.q.weights)}, {}
+
+
+def load_policy(entry: dict, tensors: dict[str, torch.Tensor], basis: FourierBasis, gamma: float):
+    """The policy `policy_tensors` wrote (options saved before kinds existed are linear)."""
+    if entry.get("policy_kind", "linear") == "cells":
+        cells = entry["cells"]
+        return CellGreedyPolicy(GridCells(tuple(cells["low"]), tuple(cells["high"]),
+                                          tuple(int(b) for b in cells["bins"])),
+                                tensors["q"].numpy().astype(np.float64))
+    weights = tensors["weights"]
+    return LinearGreedyPolicy(LinearQ(basis, weights.shape[0], QConfig(order=basis.order,
+                                                                       gamma=gamma),
+                                      weights.numpy().astype(np.float64)))
 
 
 def load_options(directory: str | Path, *, env: str) -> tuple[tuple, dict]:
@@ -70,13 +95,12 @@ def load_discovered(directory: str | Path, *, env: str) -> tuple[list[Discovered
                               "use options discovered in this environment")
     try:
         basis = FourierBasis.from_dict(meta["basis"])
-        q = QConfig(order=basis.order, gamma=float(meta["policy"]["gamma"]))
+        gamma = float(meta["policy"]["gamma"])
         found = []
         for i, entry in enumerate(meta["options"]):
             f = Eigenfunction.load(directory / f"option-{i}")
-            weights = load_tensors(directory / f"option-{i}" / "policy.safetensors")["weights"]
-            policy = LinearGreedyPolicy(LinearQ(basis, weights.shape[0], q,
-                                                weights.numpy().astype(np.float64)))
+            policy = load_policy(entry, load_tensors(directory / f"option-{i}" /
+                                                     "policy.safetensors"), basis, gamma)
             cap = entry["max_steps"]
             option = threshold_option(f, float(entry["threshold"]), policy,
                                       k=float(entry["k"]), inclusive=bool(entry["inclusive"]),
