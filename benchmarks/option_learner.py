@@ -46,6 +46,7 @@ LEARNERS = {
     "fitted-q-pseudo-0.99": dict(option_learner="fitted-q", option_reward="pseudo",
                                  option_gamma=0.99),
     "sgd-pseudo-0.9": dict(option_learner="sgd", option_reward="pseudo", option_gamma=0.9),
+    "cells-goal-0.99": dict(option_learner="cells", option_reward="goal", option_gamma=0.99),
 }
 
 

@@ -141,6 +141,18 @@ def test_bundled_pinball_specs():
     offline = {r.run_id.split("_", 1)[1] for r in expand(load_sweep("pinball-offline"))
                if r.labels["agent"] == "dco-3"}
     assert {r.run_id.split("_", 1)[1] for r in k_runs if r.config.discovery.k == 30} == offline
+    cells = expand(load_sweep("pinball-cells-k"))
+    assert {r.config.discovery.option_learner for r in cells} == {"cells"} and len(cells) == 10
+    gamma = expand(load_sweep("pinball-gamma-0.95"))
+    assert {(r.config.discovery.option_gamma, r.config.discovery.option_learner)
+            for r in gamma} == {(0.95, "fitted-q")}
+    orient = {r.config.discovery.orient for r in expand(load_sweep("pinball-orientation"))}
+    assert orient == {"away", "farthest", "farthest-primitive"}
+
+
+def test_every_bundled_spec_expands():
+    for name in bundled_specs():
+        assert expand(load_sweep(name)), name
 
 
 def test_exclude_skips_points_of_the_axes():

@@ -484,6 +484,26 @@ def test_farthest_orientation_takes_the_set_the_walks_enter_later():
     assert call["terminal"].any() and set(np.unique(call["reward"])) == {0.0, 1.0}
 
 
+def test_farthest_primitive_times_the_sets_on_reference_walks():
+    """The sets are the data's (x < 0.3 and x > 0.6, as above), but the walks timed are the
+    reference's: walks from x = 0.9 down to 0 enter x > 0.6 at once and x < 0.3 at step 7, so
+    f keeps its sign, where the data's own walks (from 0 up) flip it."""
+    x = np.tile(np.arange(10) / 10, 10)[:, None]
+    continues = np.tile(np.r_[np.ones(9, bool), False], 10)
+    data = Transitions(x, np.zeros(100, dtype=np.int64), x + 0.1, continues)
+    down = x[::-1].copy()
+    reference = Transitions(down, np.zeros(100, dtype=np.int64), down - 0.1, continues)
+    assert farther_needs_flip(x[:, 0], continues, 30, (down[:, 0], continues)) is False
+    option, f = build_option(data, ColumnEigenfunction(), 30, RecordingLearner(),
+                             orient="farthest-primitive", reference=reference)
+    assert f.sign == 1 and option.termination(np.array([[0.0]]))[0]
+    with pytest.raises(ConfigError, match="pass reference="):
+        build_option(data, ColumnEigenfunction(), 30, RecordingLearner(),
+                     orient="farthest-primitive")
+    with pytest.raises(ConfigError, match="orient must be"):
+        OptionConfig(orient="farthest-primitive")   # grids sample no reference walks
+
+
 def test_build_option_refuses_an_unknown_reward():
     data = Transitions(np.zeros((4, 1)), np.zeros(4, np.int64), np.zeros((4, 1)),
                        np.ones(4, bool))

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 OBJECTIVES = ("gdo", "ggdo", "allo")
 ORIENTATIONS = ("away", "toward", "none", "farthest")   # covering.options.build_option
+# and the one that also needs walks over primitives alone (Pinball discovery samples them)
+WALK_ORIENTATIONS = (*ORIENTATIONS, "farthest-primitive")
 
 
 def arg(default, help: str, **kwargs):
@@ -251,9 +253,11 @@ class PinballDiscoveryConfig:
     trajectory_length: int = arg(1000, "steps per trajectory")
     k: float = arg(30.0, "percentile of f below which an option terminates (0-100)")
     orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
-                              "none, or farthest (the set the behaviour's trajectories enter "
-                              "later: away from the start and from earlier options' sets)",
-                      choices=ORIENTATIONS)
+                              "none, farthest (the set the behaviour's trajectories enter "
+                              "later: away from the start and from earlier options' sets), or "
+                              "farthest-primitive (the set that walks over primitives alone "
+                              "enter later)",
+                      choices=WALK_ORIENTATIONS)
     option_learner: str = arg("fitted-q", "how option policies are learned off-policy: "
                                           "fitted-q (fitted Q-iteration, exact ridge least "
                                           "squares over the Fourier basis), sgd (one-step "
@@ -282,8 +286,8 @@ class PinballDiscoveryConfig:
                  f"trajectory_length must be positive, got {self.trajectory_length}")
         _require(0 <= self.k <= 100 and math.isfinite(self.k),
                  f"percentile k must be in [0, 100], got {self.k}")
-        _require(self.orient in ORIENTATIONS,
-                 f"orient must be one of {', '.join(ORIENTATIONS)}, got {self.orient!r}")
+        _require(self.orient in WALK_ORIENTATIONS,
+                 f"orient must be one of {', '.join(WALK_ORIENTATIONS)}, got {self.orient!r}")
         _require(self.option_learner in OPTION_LEARNERS,
                  f"option_learner must be one of {', '.join(OPTION_LEARNERS)}, "
                  f"got {self.option_learner!r}")

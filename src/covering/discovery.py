@@ -191,10 +191,16 @@ def build_pinball_option(config: PinballConfig, options: tuple[Option, ...],
     started = time.perf_counter()
     data, f = sample_and_learn_f(config, options, discovery, eigen, seed, index, cache=cache,
                                  f_parts=f_parts, log=log, progress=progress)
+    reference = None
+    if discovery.orient == "farthest-primitive":   # the first option's walks: primitives alone
+        reference, _ = sample_pinball(config, (), discovery.trajectories,
+                                      discovery.trajectory_length,
+                                      np.random.default_rng([seed, 7, 0]))
     option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
                              start_obs=config.start_state[None],
                              rng=np.random.default_rng([seed, 8, index]),
-                             reward=discovery.option_reward, max_steps=discovery.option_cap)
+                             reward=discovery.option_reward, max_steps=discovery.option_cap,
+                             reference=reference)
     if log is not None:
         fit = getattr(option.policy, "info", None) or {}
         log(f"option {index + 1}: {data.size} transitions, threshold {option.threshold:.4f}, "

@@ -23,7 +23,7 @@ from typing import Protocol
 
 import numpy as np
 
-from covering.config import ORIENTATIONS, ConfigError
+from covering.config import WALK_ORIENTATIONS, ConfigError
 from covering.types import Transitions
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -124,11 +124,16 @@ def first_entry_steps(in_set: np.ndarray, continues: np.ndarray) -> np.ndarray:
     return np.asarray(steps, dtype=np.int64)
 
 
-def farther_needs_flip(f_values: np.ndarray, continues: np.ndarray, k: float) -> bool | None:
-    """True when the behaviour enters the k-th percentile set of -f later than that of f
-    (median first-entry step), False when earlier, None on a tie."""
-    kept = np.median(first_entry_steps(f_values < np.percentile(f_values, k), continues))
-    flipped = np.median(first_entry_steps(-f_values < np.percentile(-f_values, k), continues))
+def farther_needs_flip(f_values: np.ndarray, continues: np.ndarray, k: float,
+                       reference: tuple[np.ndarray, np.ndarray] | None = None) -> bool | None:
+    """True when trajectories enter the k-th percentile set of -f later than that of f (median
+    first-entry step), False when earlier, None on a tie. The sets are percentiles of
+    `f_values`; the trajectories timed are those of `f_values` and `continues`, or `reference`'s
+    (f over other trajectories, and their `continues`)."""
+    timed, timed_continues = (f_values, continues) if reference is None else reference
+    kept = np.median(first_entry_steps(timed < np.percentile(f_values, k), timed_continues))
+    flipped = np.median(first_entry_steps(-timed < np.percentile(-f_values, k),
+                                          timed_continues))
     return None if kept == flipped else bool(flipped > kept)
 
 
@@ -146,28 +151,39 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
                  policy_learner: PolicyLearner, *, orient: str = "away",
                  start_obs: np.ndarray | None = None,
                  rng: np.random.Generator | None = None, reward: str = "pseudo",
-                 max_steps: int | None = None) -> tuple[Option, object]:
+                 max_steps: int | None = None,
+                 reference: Transitions | None = None) -> tuple[Option, object]:
     """Algorithm 1, lines 3-7. Returns the option and the (possibly flipped) eigenfunction.
 
     `eigenfunction` maps observations to f values and has `flipped()` (see
     `covering.eigenfunction.Eigenfunction`). `orient` is "away" (termination set away from
     the behaviour's start states, the default), "toward" (the opposite) or "none" (the sign
     training gave), or "farthest" (the candidate set the trajectories of `transitions` enter
-    later; "away" on a tie). `start_obs` are those start states; by default the first state of
-    every trajectory segment of `transitions`. `reward` is what the policy learns from: "pseudo"
-    (the paper's f(s) - f(s')) or "goal" (`goal_reward`); `max_steps` caps one run.
+    later; "away" on a tie), or "farthest-primitive" (the one that the trajectories of
+    `reference`, walks over primitives alone, enter later). `start_obs` are those start states;
+    by default the first state of every trajectory segment of `transitions`. `reward` is what
+    the policy learns from: "pseudo" (the paper's f(s) - f(s')) or "goal" (`goal_reward`);
+    `max_steps` caps one run.
     """
-    if orient not in ORIENTATIONS:
-        raise ConfigError(f"orient must be one of {', '.join(ORIENTATIONS)}, got {orient!r}")
+    if orient not in WALK_ORIENTATIONS:
+        raise ConfigError(f"orient must be one of {', '.join(WALK_ORIENTATIONS)}, got "
+                          f"{orient!r}")
     if reward not in OPTION_REWARDS:
         raise ConfigError(f"reward must be one of {', '.join(OPTION_REWARDS)}, got {reward!r}")
+    if orient == "farthest-primitive" and reference is None:
+        raise ConfigError("orient farthest-primitive times the candidate sets on reference "
+                          "walks: pass reference= (trajectories over primitives alone)")
     rng = rng if rng is not None else np.random.default_rng(0)
     f_s = eigenfunction(transitions.obs)
     if orient != "none":
         if start_obs is None:
             start_obs = transitions.obs[segment_starts(transitions)]
-        flip = farther_needs_flip(f_s, transitions.continues, k) if orient == "farthest" \
-            else None
+        flip = None
+        if orient == "farthest":
+            flip = farther_needs_flip(f_s, transitions.continues, k)
+        elif orient == "farthest-primitive":
+            flip = farther_needs_flip(f_s, transitions.continues, k,
+                                      (eigenfunction(reference.obs), reference.continues))
         if flip is None:
             flip = needs_flip(f_s, eigenfunction(start_obs)) == (orient != "toward")
         if flip:
