@@ -96,6 +96,22 @@ def test_option_summary():
     assert summary["mean_duration"] == record.steps / record.picked
 
 
+def test_runs_cut_by_the_goal_or_the_time_limit_are_counted_apart():
+    """An option whose set lies past the goal ends at the goal; one that needs 3 steps in a
+    2-step episode ends at the time limit. Neither reached its set, and both were cut short."""
+    beyond = agent_that_picks_the_option(go_right_until(10.0))
+    run_episode(TimeLimit(Corridor(), max_episode_steps=100), beyond, np.random.default_rng(0),
+                learn=False)
+    summary = beyond.option_summary()[0]
+    assert summary["picked"] == summary["cut"] == 1 and summary["reached_fraction"] == 0.0
+    assert summary["reached_fraction_uncut"] is None   # no run ran its course
+    short = agent_that_picks_the_option(go_right_until(3.0))
+    run_episode(TimeLimit(Corridor(), max_episode_steps=2), short, np.random.default_rng(0),
+                learn=False)
+    summary = short.option_summary()[0]
+    assert summary["picked"] == summary["cut"] == 1 and summary["reached"] == 0
+
+
 def test_a_capped_option_stops_at_its_cap():
     env = TimeLimit(Corridor(), max_episode_steps=100)
     obs, _ = env.reset()

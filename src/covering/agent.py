@@ -24,15 +24,19 @@ from covering.options import Option
 
 @dataclass
 class OptionRecord:
-    """Per-option diagnostics: how often it was picked, reached its termination set, and ran."""
+    """Per-option diagnostics: how often it was picked, reached its termination set, was cut
+    short by the goal or the episode's time limit before reaching it, and ran."""
 
     picked: int = 0
     reached: int = 0
+    cut: int = 0
     steps: int = 0
 
     def summary(self) -> dict:
-        return {"picked": self.picked, "reached": self.reached,
+        uncut = self.picked - self.cut
+        return {"picked": self.picked, "reached": self.reached, "cut": self.cut,
                 "reached_fraction": self.reached / self.picked if self.picked else None,
+                "reached_fraction_uncut": self.reached / uncut if uncut else None,
                 "mean_duration": self.steps / self.picked if self.picked else None}
 
 
@@ -106,6 +110,7 @@ def run_episode(env, agent: HierarchicalAgent, rng: np.random.Generator, *,
                 env, agent.options[choice - agent.n_primitives], obs, gamma)
             record.picked += 1
             record.reached += int(reached)
+            record.cut += int(not reached and (terminated or truncated))
             record.steps += tau
             episode_return += total
         steps += tau

@@ -100,6 +100,14 @@ def table1(root: Path) -> str:
     return "\n".join(lines)
 
 
+def _reached(runs, name: str, seeds, first5) -> str:
+    """'mean (n of m)': the mean over seeds, and how many of the first 5 are at >= 0.8."""
+    values, early = _metric(runs, name, seeds), _metric(runs, name, first5)
+    if not values:
+        return "-"
+    return f"{np.mean(values):.2f} ({sum(v >= 0.8 for v in early)} of {len(early)})"
+
+
 def option_table(root: Path) -> str:
     """Do the options work? Per point and option, over all seeds: the reach rate of 20 noisy
     runs from the start (mean, and the lowest seed's), the fraction of the agent's option runs
@@ -109,22 +117,21 @@ def option_table(root: Path) -> str:
     seeds = set(results.sweep["seeds"])
     first5 = set(list(results.sweep["seeds"])[:PAPER_BUDGET])
     lines = ["| point | option | reach from start: mean (lowest seed) | reached in the agent's "
-             "runs: mean (seeds >= 0.8 of the first 5) | mean duration | seeds |",
-             "|---|---:|---:|---:|---:|---:|"]
+             "runs: mean (seeds >= 0.8 of the first 5) | the same, of the runs not cut short by "
+             "the goal or the time limit | mean duration | seeds |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
     near = ["| point | near goal, 5 walks without -> 5 with option 1 | 10 -> 10 | coverage, 10 "
             "walks -> 5 + 5 with option 1 | seeds |", "|---|---:|---:|---:|---:|"]
     for key, runs in groups(results).items():
         n_options = max((len(r["metrics"].get("thresholds") or []) for r in runs), default=0)
         for i in range(1, n_options + 1):
             reach = _metric(runs, f"option{i}_reach_rate", seeds)
-            agent = _metric(runs, f"option{i}_reached_fraction", seeds)
-            good = sum(v >= 0.8 for v in _metric(runs, f"option{i}_reached_fraction", first5))
             duration = _metric(runs, f"option{i}_mean_duration", seeds)
             lines.append(f"| {key[0]} | {i} | "
                          + (f"{np.mean(reach):.2f} ({min(reach):.2f})" if reach else "-")
-                         + " | " + (f"{np.mean(agent):.2f} ({good} of "
-                                    f"{len(_metric(runs, f'option{i}_reached_fraction', first5))})"
-                                    if agent else "-")
+                         + " | " + _reached(runs, f"option{i}_reached_fraction", seeds, first5)
+                         + " | " + _reached(runs, f"option{i}_reached_fraction_uncut", seeds,
+                                            first5)
                          + " | " + (f"{np.mean(duration):.0f}" if duration else "-")
                          + f" | {len(runs)} |")
         if n_options:

@@ -151,7 +151,8 @@ TASKS: dict[str, Task] = {
                     metrics=("mean_return", "final_return", "goal_rate",
                              "coverage_without_options", "coverage_with_first_option",
                              *(f"option{i}_{k}" for i in (1, 2, 3)
-                               for k in ("picked", "reached_fraction", "mean_duration"))),
+                               for k in ("picked", "reached_fraction",
+                                         "reached_fraction_uncut", "mean_duration"))),
                     timing=("seconds", "pretraining_seconds"),
                     curves=(("episode", "episode_return"),), figures=pinball_figures),
 }

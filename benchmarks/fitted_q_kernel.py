@@ -1,0 +1,96 @@
+"""Fitted Q-iteration's kernel against an earlier version of the module, side by side: the same
+weights (bit for bit) and the time per iteration, on two real option datasets.
+
+    git show 614cfa0:src/covering/learners/fitted_q.py > /tmp/fitted_q_two_pass.py
+    python benchmarks/fitted_q_kernel.py --reference /tmp/fitted_q_two_pass.py \
+        --cache runs/discovery-cache
+
+The datasets are those `covering.discovery` builds for option 1 of seed 0 at k = 30 and option 3
+of seed 1 at k = 10 (read from the discovery cache, or computed), with the goal reward and
+gamma 0.99, 300 iterations at most. Each version runs twice; the second run is timed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import time
+
+import numpy as np
+import torch
+
+from covering.cache import DiscoveryCache, option_key
+from covering.config import EigenConfig, PinballDiscoveryConfig, QConfig
+from covering.discovery import (
+    discover_pinball_options,
+    eigenfunction_parts,
+    option_parts,
+    pinball_basis,
+    sample_and_learn_f,
+)
+from covering.envs.pinball.config import load_config
+from covering.learners import fitted_q
+
+CASES = ((0, 0, 30.0), (1, 2, 10.0))   # (seed, option index, k)
+
+
+def load_reference(path: str):
+    spec = importlib.util.spec_from_file_location("fitted_q_reference", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["fitted_q_reference"] = module   # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def dataset(seed: int, index: int, k: float, cache):
+    config, eigen, q = load_config("pinball_medium_gp1"), EigenConfig(eta=1.0), QConfig()
+    discovery = PinballDiscoveryConfig(k=k)
+    found = discover_pinball_options(index, discovery=discovery, eigen=eigen, q=q, seed=seed,
+                                     cache=cache)
+    previous = None
+    for i in range(index):
+        previous = option_key(option_parts(config, discovery, eigen, q, seed, i, previous))
+    data, f = sample_and_learn_f(config, tuple(d.option for d in found), discovery, eigen, seed,
+                                 index, cache=cache,
+                                 f_parts=eigenfunction_parts(config, discovery, eigen, seed,
+                                                             index, previous))
+    terminal = f(data.next_obs) < np.percentile(f(data.obs), k)
+    basis = pinball_basis(config, 3)
+    phi = basis(data.obs)
+    next_phi = np.empty_like(phi)
+    next_phi[:-1] = phi[1:]
+    ends = np.flatnonzero(~data.continues)
+    next_phi[ends] = basis(data.next_obs[ends])
+    return phi, data.action, terminal.astype(float), next_phi, terminal
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--reference", required=True, help="an earlier fitted_q.py")
+    parser.add_argument("--cache", default=None)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    reference = load_reference(args.reference)
+    cache = None if args.cache is None else DiscoveryCache(args.cache)
+    print("| seed | option | k | iterations | same weights | ms/iteration, reference | "
+          "ms/iteration, this | speed-up |")
+    print("|---:|---:|---:|---:|---|---:|---:|---:|")
+    for seed, index, k in CASES:
+        arrays = dataset(seed, index, k, cache)
+        results = {}
+        for name, module in (("reference", reference), ("this", fitted_q)):
+            for _ in range(2):
+                started = time.perf_counter()
+                result = module.fitted_q_iteration(*arrays, 5, gamma=0.99, ridge=1e-3,
+                                                   bounds=(0.0, 1.0), max_iterations=300)
+                results[name] = (result, 1000 * (time.perf_counter() - started)
+                                 / result.iterations)
+        (old, old_ms), (new, new_ms) = results["reference"], results["this"]
+        same = np.array_equal(old.weights, new.weights) and old.iterations == new.iterations
+        print(f"| {seed} | {index + 1} | {k:g} | {new.iterations} | {same} | {old_ms:.1f} | "
+              f"{new_ms:.1f} | {old_ms / new_ms:.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
