@@ -19,3 +19,32 @@ def write_results(path: str, **payload) -> None:
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
                     "python": platform.python_version()},
         **payload})
+
+
+def option_inputs(seed: int, index: int, discovery, *, cache=None, eigen=None, q=None,
+                  config: str = "pinball_medium_gp1"):
+    """The data and f that Pinball discovery builds for option `index` (0-based) of `seed`: the
+    earlier options and the f are read from `cache` (a `DiscoveryCache`) where they are there,
+    else computed, with the same result."""
+    from covering.cache import option_key
+    from covering.config import EigenConfig, QConfig
+    from covering.discovery import (
+        discover_pinball_options,
+        eigenfunction_parts,
+        option_parts,
+        sample_and_learn_f,
+    )
+    from covering.envs.pinball.config import load_config
+
+    config = load_config(config)
+    eigen = EigenConfig(eta=1.0) if eigen is None else eigen
+    q = QConfig() if q is None else q
+    found = discover_pinball_options(index, config=config, discovery=discovery, eigen=eigen,
+                                     q=q, seed=seed, cache=cache)
+    previous = None
+    for i in range(index):
+        previous = option_key(option_parts(config, discovery, eigen, q, seed, i, previous))
+    return sample_and_learn_f(config, tuple(d.option for d in found), discovery, eigen, seed,
+                              index, cache=cache,
+                              f_parts=eigenfunction_parts(config, discovery, eigen, seed, index,
+                                                          previous))

@@ -19,15 +19,12 @@ import time
 
 import numpy as np
 import torch
+from common import option_inputs  # benchmarks/ is on sys.path when a script runs
 
-from covering.cache import DiscoveryCache, option_key
-from covering.config import EigenConfig, PinballDiscoveryConfig, QConfig
+from covering.cache import DiscoveryCache
+from covering.config import PinballDiscoveryConfig
 from covering.discovery import (
-    discover_pinball_options,
-    eigenfunction_parts,
-    option_parts,
     pinball_basis,
-    sample_and_learn_f,
 )
 from covering.envs.pinball.config import load_config
 from covering.learners import fitted_q
@@ -44,17 +41,8 @@ def load_reference(path: str):
 
 
 def dataset(seed: int, index: int, k: float, cache):
-    config, eigen, q = load_config("pinball_medium_gp1"), EigenConfig(eta=1.0), QConfig()
-    discovery = PinballDiscoveryConfig(k=k)
-    found = discover_pinball_options(index, discovery=discovery, eigen=eigen, q=q, seed=seed,
-                                     cache=cache)
-    previous = None
-    for i in range(index):
-        previous = option_key(option_parts(config, discovery, eigen, q, seed, i, previous))
-    data, f = sample_and_learn_f(config, tuple(d.option for d in found), discovery, eigen, seed,
-                                 index, cache=cache,
-                                 f_parts=eigenfunction_parts(config, discovery, eigen, seed,
-                                                             index, previous))
+    config = load_config("pinball_medium_gp1")
+    data, f = option_inputs(seed, index, PinballDiscoveryConfig(k=k), cache=cache)
     terminal = f(data.next_obs) < np.percentile(f(data.obs), k)
     basis = pinball_basis(config, 3)
     phi = basis(data.obs)

@@ -23,16 +23,13 @@ import time
 
 import numpy as np
 import torch
+from common import option_inputs  # benchmarks/ is on sys.path when a script runs
 
-from covering.cache import DiscoveryCache, option_key
+from covering.cache import DiscoveryCache
 from covering.config import DQNConfig, EigenConfig, PinballDiscoveryConfig, QConfig
 from covering.discovery import (
-    discover_pinball_options,
-    eigenfunction_parts,
     option_learner,
-    option_parts,
     pinball_basis,
-    sample_and_learn_f,
 )
 from covering.envs.pinball.config import load_config
 from covering.envs.pinball.env import observation_space
@@ -86,15 +83,7 @@ def main() -> None:
     discovery = PinballDiscoveryConfig(k=args.k)
     cache = None if args.cache is None else DiscoveryCache(args.cache)
     index = args.option - 1
-    found = discover_pinball_options(index, discovery=discovery, eigen=eigen, q=q,
-                                     seed=args.seed, cache=cache)
-    previous = None
-    for i in range(index):
-        previous = option_key(option_parts(config, discovery, eigen, q, args.seed, i, previous))
-    data, f = sample_and_learn_f(config, tuple(d.option for d in found), discovery, eigen,
-                                 args.seed, index, cache=cache,
-                                 f_parts=eigenfunction_parts(config, discovery, eigen, args.seed,
-                                                             index, previous))
+    data, f = option_inputs(args.seed, index, discovery, cache=cache, eigen=eigen, q=q)
     starts = None
     for name in args.variants:
         rng = np.random.default_rng(0)

@@ -11,14 +11,11 @@ import argparse
 
 import numpy as np
 import torch
+from common import option_inputs  # benchmarks/ is on sys.path when a script runs
 
-from covering.cache import DiscoveryCache, option_key
+from covering.cache import DiscoveryCache
 from covering.config import EigenConfig, PinballDiscoveryConfig, QConfig
 from covering.discovery import (
-    discover_pinball_options,
-    eigenfunction_parts,
-    option_parts,
-    sample_and_learn_f,
     sample_pinball,
 )
 from covering.envs.pinball.config import load_config
@@ -38,15 +35,7 @@ def main() -> None:
     cache = None if args.cache is None else DiscoveryCache(args.cache)
     index = args.option - 1
     for seed in args.seeds:
-        found = discover_pinball_options(index, discovery=discovery, eigen=eigen, q=q,
-                                         seed=seed, cache=cache)
-        previous = None
-        for i in range(index):
-            previous = option_key(option_parts(config, discovery, eigen, q, seed, i, previous))
-        data, f = sample_and_learn_f(config, tuple(d.option for d in found), discovery, eigen,
-                                     seed, index, cache=cache,
-                                     f_parts=eigenfunction_parts(config, discovery, eigen, seed,
-                                                                 index, previous))
+        data, f = option_inputs(seed, index, discovery, cache=cache, eigen=eigen, q=q)
         walks, _ = sample_pinball(config, (), discovery.trajectories,
                                   discovery.trajectory_length, np.random.default_rng([seed, 7, 0]))
         f_data, f_walks = f(data.obs), f(walks.obs)
