@@ -12,7 +12,7 @@ from the start. Prints one line per variant, and with --explain where the set li
 behaviour's own trajectories reach it from those starts, and the learned values there:
 
     python benchmarks/later_options.py --seed 1 --option 3 --k 10 --cache runs/discovery-cache \
-        [--variants default dqn] [--explain]
+        [--variants default dqn] [--explain] [--f-inputs xy]
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from covering.discovery import (
     option_learner,
     pinball_basis,
 )
+from covering.eigenfunction import train_eigenfunction
 from covering.envs.pinball.config import load_config
 from covering.envs.pinball.env import observation_space
 from covering.envs.pinball.physics import N_ACTIONS
@@ -75,6 +76,9 @@ def main() -> None:
     parser.add_argument("--cache", default=None)
     parser.add_argument("--variants", nargs="+", default=["default", "ridge-1e-5", "order-4"],
                         choices=[*FITTED_Q, *CELLS, "dqn"])
+    parser.add_argument("--f-inputs", choices=("state", "xy"), default="state",
+                        help="xy: learn this option's f again on the positions (x, y) alone, "
+                             "so the set is a region at any speed (not discovery's f)")
     parser.add_argument("--explain", action="store_true",
                         help="also print where the set lies and what the values say")
     args = parser.parse_args()
@@ -84,6 +88,8 @@ def main() -> None:
     cache = None if args.cache is None else DiscoveryCache(args.cache)
     index = args.option - 1
     data, f = option_inputs(args.seed, index, discovery, cache=cache, eigen=eigen, q=q)
+    if args.f_inputs == "xy":
+        f = position_f(data, eigen, seed=args.seed)
     starts = None
     for name in args.variants:
         rng = np.random.default_rng(0)
@@ -105,6 +111,25 @@ def main() -> None:
               f" from the start {trials[1].reached.mean():.0f}", flush=True)
         if args.explain:
             explain(data, option, starts, trials[0].reached, discovery.option_cap)
+
+
+@dataclasses.dataclass(frozen=True)
+class PositionF:
+    """An eigenfunction learned on (x, y), read from full (x, y, xdot, ydot) observations."""
+
+    f: object
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.f(np.asarray(obs)[..., :2])
+
+    def flipped(self) -> PositionF:
+        return PositionF(self.f.flipped())
+
+
+def position_f(data, eigen: EigenConfig, seed: int) -> PositionF:
+    """f learned with discovery's settings on the positions of the same transitions."""
+    xy = data._replace(obs=data.obs[:, :2], next_obs=data.next_obs[:, :2])
+    return PositionF(train_eigenfunction(xy, eigen, seed=seed)[0])
 
 
 def explain(data, option, starts: np.ndarray, reached: np.ndarray, cap: int) -> None:
