@@ -48,3 +48,25 @@ def option_inputs(seed: int, index: int, discovery, *, cache=None, eigen=None, q
                               index, cache=cache,
                               f_parts=eigenfunction_parts(config, discovery, eigen, seed, index,
                                                           previous))
+
+
+def add_option_arguments(parser, k: float) -> None:
+    """--option, --k and --cache: which discovered option to rebuild, and where the cache is."""
+    parser.add_argument("--option", type=int, default=3, help="1-based index of the option")
+    parser.add_argument("--k", type=float, default=k)
+    parser.add_argument("--cache", default=None, help="a discovery cache to read from")
+
+
+def option_setup(args):
+    """One torch thread, and what `option_inputs` needs for `add_option_arguments`' choices:
+    (Pinball config, eigen config, Q config, discovery config, cache or None)."""
+    import torch
+
+    from covering.cache import DiscoveryCache
+    from covering.config import EigenConfig, PinballDiscoveryConfig, QConfig
+    from covering.envs.pinball.config import load_config
+
+    torch.set_num_threads(1)
+    cache = None if args.cache is None else DiscoveryCache(args.cache)
+    return (load_config("pinball_medium_gp1"), EigenConfig(eta=1.0), QConfig(),
+            PinballDiscoveryConfig(k=args.k), cache)

@@ -44,12 +44,7 @@ def dataset(seed: int, index: int, k: float, cache):
     config = load_config("pinball_medium_gp1")
     data, f = option_inputs(seed, index, PinballDiscoveryConfig(k=k), cache=cache)
     terminal = f(data.next_obs) < np.percentile(f(data.obs), k)
-    basis = pinball_basis(config, 3)
-    phi = basis(data.obs)
-    next_phi = np.empty_like(phi)
-    next_phi[:-1] = phi[1:]
-    ends = np.flatnonzero(~data.continues)
-    next_phi[ends] = basis(data.next_obs[ends])
+    phi, next_phi = fitted_q.row_features(pinball_basis(config, 3), data)
     return phi, data.action, terminal.astype(float), next_phi, terminal
 
 

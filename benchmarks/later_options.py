@@ -22,17 +22,18 @@ import dataclasses
 import time
 
 import numpy as np
-import torch
-from common import option_inputs  # benchmarks/ is on sys.path when a script runs
+from common import (  # benchmarks/ is on sys.path when a script runs
+    add_option_arguments,
+    option_inputs,
+    option_setup,
+)
 
-from covering.cache import DiscoveryCache
 from covering.config import DQNConfig, EigenConfig, PinballDiscoveryConfig, QConfig
 from covering.discovery import (
     option_learner,
     pinball_basis,
 )
 from covering.eigenfunction import train_eigenfunction
-from covering.envs.pinball.config import load_config
 from covering.envs.pinball.env import observation_space
 from covering.envs.pinball.physics import N_ACTIONS
 from covering.learners.aggregated_q import AggregatedQPolicyLearner, CellGreedyPolicy, GridCells
@@ -71,9 +72,7 @@ def learner_for(name: str, config, discovery: PinballDiscoveryConfig, q: QConfig
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--option", type=int, default=3, help="1-based index of the option")
-    parser.add_argument("--k", type=float, default=10.0)
-    parser.add_argument("--cache", default=None)
+    add_option_arguments(parser, k=10.0)
     parser.add_argument("--variants", nargs="+", default=["default", "ridge-1e-5", "order-4"],
                         choices=[*FITTED_Q, *CELLS, "dqn"])
     parser.add_argument("--f-inputs", choices=("state", "xy"), default="state",
@@ -82,10 +81,7 @@ def main() -> None:
     parser.add_argument("--explain", action="store_true",
                         help="also print where the set lies and what the values say")
     args = parser.parse_args()
-    torch.set_num_threads(1)
-    config, eigen, q = load_config("pinball_medium_gp1"), EigenConfig(eta=1.0), QConfig()
-    discovery = PinballDiscoveryConfig(k=args.k)
-    cache = None if args.cache is None else DiscoveryCache(args.cache)
+    config, eigen, q, discovery, cache = option_setup(args)
     index = args.option - 1
     data, f = option_inputs(args.seed, index, discovery, cache=cache, eigen=eigen, q=q)
     if args.f_inputs == "xy":

@@ -69,7 +69,8 @@ def test_batch_norm_network_trains_and_acts_on_one_observation():
     config = DQNConfig(hidden=(16,), batch_size=8, train_steps=20)
     dqn, obs = chain_dqn(config)
     assert dqn.updates == 20
-    assert dqn.act(obs[0], np.array([True, True]), np.random.default_rng(0), epsilon=0.0) in (0, 1)
+    greedy = int(np.argmax(dqn.values(obs[:1])[0]))
+    assert dqn.act(obs[0], np.array([True, True]), np.random.default_rng(0), epsilon=0.0) == greedy
     assert dqn.act(obs[0], np.array([False, True]), np.random.default_rng(0)) == 1
 
 

@@ -193,9 +193,9 @@ def build_pinball_option(config: PinballConfig, options: tuple[Option, ...],
                                  f_parts=f_parts, log=log, progress=progress)
     reference = None
     if discovery.orient == "farthest-primitive":   # the first option's walks: primitives alone
-        reference, _ = sample_pinball(config, (), discovery.trajectories,
-                                      discovery.trajectory_length,
-                                      np.random.default_rng([seed, 7, 0]))
+        reference = data if index == 0 else sample_pinball(
+            config, (), discovery.trajectories, discovery.trajectory_length,
+            np.random.default_rng([seed, 7, 0]))[0]
     option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
                              start_obs=config.start_state[None],
                              rng=np.random.default_rng([seed, 8, index]),

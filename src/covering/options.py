@@ -124,16 +124,23 @@ def first_entry_steps(in_set: np.ndarray, continues: np.ndarray) -> np.ndarray:
     return np.asarray(steps, dtype=np.int64)
 
 
+def candidate_entry_steps(f_values: np.ndarray, continues: np.ndarray, k: float,
+                          reference: tuple[np.ndarray, np.ndarray] | None = None
+                          ) -> tuple[float, float]:
+    """Median first-entry steps of the two candidate sets, the k-th percentile sets of f and
+    of -f (percentiles of `f_values`), over the trajectories of `f_values` and `continues`, or
+    of `reference` (f over other trajectories, and their `continues`)."""
+    timed, timed_continues = (f_values, continues) if reference is None else reference
+    low = np.median(first_entry_steps(timed < np.percentile(f_values, k), timed_continues))
+    high = np.median(first_entry_steps(-timed < np.percentile(-f_values, k), timed_continues))
+    return float(low), float(high)
+
+
 def farther_needs_flip(f_values: np.ndarray, continues: np.ndarray, k: float,
                        reference: tuple[np.ndarray, np.ndarray] | None = None) -> bool | None:
-    """True when trajectories enter the k-th percentile set of -f later than that of f (median
-    first-entry step), False when earlier, None on a tie. The sets are percentiles of
-    `f_values`; the trajectories timed are those of `f_values` and `continues`, or `reference`'s
-    (f over other trajectories, and their `continues`)."""
-    timed, timed_continues = (f_values, continues) if reference is None else reference
-    kept = np.median(first_entry_steps(timed < np.percentile(f_values, k), timed_continues))
-    flipped = np.median(first_entry_steps(-timed < np.percentile(-f_values, k),
-                                          timed_continues))
+    """True when the trajectories (see `candidate_entry_steps`) enter the set of -f later than
+    that of f, False when earlier, None on a tie."""
+    kept, flipped = candidate_entry_steps(f_values, continues, k, reference)
     return None if kept == flipped else bool(flipped > kept)
 
 

@@ -27,6 +27,7 @@ from torch import nn
 
 from covering.config import DQNConfig, from_dict, to_dict
 from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
+from covering.learners.qlearning import epsilon_greedy
 from covering.nets import mlp, reset_parameters
 from covering.types import Transitions
 
@@ -99,12 +100,8 @@ class DoubleDQN:
         """Epsilon-greedy over the available actions of one observation; ties go to a uniformly
         random one."""
         epsilon = self.config.epsilon if epsilon is None else epsilon
-        choices = np.flatnonzero(available)
-        if rng.random() < epsilon:
-            return int(rng.choice(choices))
-        q = self.values(np.asarray(obs)[None])[0][choices]
-        best = choices[q == q.max()]
-        return int(best[0] if best.size == 1 else rng.choice(best))
+        return epsilon_greedy(lambda: self.values(np.asarray(obs)[None])[0], available, rng,
+                              epsilon)
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
                discount: torch.Tensor, next_obs: torch.Tensor,

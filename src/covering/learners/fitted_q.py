@@ -60,7 +60,7 @@ def _accumulate(row, y, phi, i):
 
 @numba.njit(cache=True)
 def _bellman_pass(phi, weights, action, reward, terminal, follows, next_max, gamma, low, high,
-                  clip, targets, rhs):
+                  targets, rhs):
     """One iteration's targets and normal-equation right-hand sides in one pass over the
     features: row i's target takes max Q of row i + 1 (its next state, where `follows[i]`;
     else `next_max[i]`), and row i's features, just read, go into rhs[action[i]] (Phi_a^T y_a).
@@ -71,8 +71,7 @@ def _bellman_pass(phi, weights, action, reward, terminal, follows, next_max, gam
     for i in range(phi.shape[0]):
         best = np.float64(_row_max(phi, i + 1, weights)) if follows[i] else next_max[i]
         y = reward[i] + gamma * (0.0 if terminal[i] else best)
-        if clip:
-            y = min(max(y, low), high)
+        y = min(max(y, low), high)      # (-inf, inf) without bounds: y itself
         change = max(change, abs(y - targets[i]))
         targets[i] = y
         _accumulate(rhs[action[i]], y, phi, i)
@@ -132,12 +131,24 @@ def fitted_q_iteration(phi: np.ndarray, action: np.ndarray, reward: np.ndarray,
         weights32 = weights.astype(np.float32)
         next_max[others] = (other_phi @ weights32.T).max(axis=1)
         change = _bellman_pass(phi32, weights32, action, reward, terminal, follows, next_max,
-                               gamma, low, high, bounds is not None, targets, rhs)
+                               gamma, low, high, targets, rhs)
         for a in range(n_actions):
             weights[a] = scipy.linalg.cho_solve(factors[a], rhs[a])
         if change <= tol * max(float(np.abs(targets).max()), 1e-12):
             return FittedQResult(weights, iteration, True, change)
     return FittedQResult(weights, max_iterations, False, change)
+
+
+def row_features(basis: FourierBasis, data: Transitions) -> tuple[np.ndarray, np.ndarray]:
+    """The features of every obs and next_obs. Consecutive rows continue one another
+    (next_obs[i] is obs[i + 1], whose features are already there), so the basis runs on the
+    observations and on the last state of each segment only."""
+    phi = basis(data.obs)
+    ends = np.flatnonzero(~data.continues)
+    next_phi = np.empty_like(phi)
+    next_phi[:-1] = phi[1:]
+    next_phi[ends] = basis(data.next_obs[ends])
+    return phi, next_phi
 
 
 @dataclass(frozen=True)
@@ -155,13 +166,7 @@ class FittedQPolicyLearner:
 
     def fit(self, data: Transitions, reward: np.ndarray, terminal: np.ndarray,
             rng: np.random.Generator) -> LinearGreedyPolicy:
-        phi = self.basis(data.obs)
-        # consecutive rows continue one another: next_obs[i] is obs[i + 1], whose features are
-        # already there; the basis runs only on the last state of each segment
-        ends = np.flatnonzero(~data.continues)
-        next_phi = np.empty_like(phi)
-        next_phi[:-1] = phi[1:]
-        next_phi[ends] = self.basis(data.next_obs[ends])
+        phi, next_phi = row_features(self.basis, data)
         result = fitted_q_iteration(phi, data.action, reward, next_phi, terminal, self.n_actions,
                                     gamma=self.gamma, ridge=self.ridge, bounds=self.bounds,
                                     tol=self.tol, max_iterations=self.max_iterations)

@@ -16,6 +16,7 @@ as alpha does in tabular Q-learning.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numba
@@ -24,6 +25,19 @@ import numpy as np
 from covering.config import QConfig
 from covering.features import FourierBasis
 from covering.types import Transitions
+
+
+def epsilon_greedy(values: Callable[[], np.ndarray], available: np.ndarray,
+                   rng: np.random.Generator, epsilon: float) -> int:
+    """A uniformly random available action with probability epsilon, else the available one of
+    highest value (ties broken uniformly). `values()` gives every action's value; it is only
+    called when the choice is greedy."""
+    choices = np.flatnonzero(available)
+    if rng.random() < epsilon:
+        return int(rng.choice(choices))
+    q = values()[choices]
+    best = choices[q == q.max()]
+    return int(best[0] if best.size == 1 else rng.choice(best))
 
 
 def smdp_target(reward: float, discount: float, next_max_q: float) -> float:
@@ -88,12 +102,7 @@ class LinearQ:
             epsilon: float | None = None) -> int:
         """Epsilon-greedy over the available actions; ties go to a uniformly random one."""
         epsilon = self.config.epsilon if epsilon is None else epsilon
-        choices = np.flatnonzero(available)
-        if rng.random() < epsilon:
-            return int(rng.choice(choices))
-        q = self.values(phi)[choices]
-        best = choices[q == q.max()]
-        return int(best[0] if best.size == 1 else rng.choice(best))
+        return epsilon_greedy(lambda: self.values(phi), available, rng, epsilon)
 
     def update(self, phi: np.ndarray, action: int, reward: float, discount: float,
                next_phi: np.ndarray, next_available: np.ndarray) -> float:
