@@ -55,6 +55,24 @@ def test_another_k_reuses_the_first_eigenfunction(tmp_path):
     assert other.misses == 1 and other.hits == 1
 
 
+def test_f_over_position_is_its_own_entry_and_ignores_velocity(tmp_path):
+    position = from_dict(PinballDiscoveryConfig, TINY["discovery"] | {"f_inputs": "position"})
+    cache = DiscoveryCache(tmp_path / "cache")
+    discover(cache)
+    found = discover_pinball_options(1, discovery=position, eigen=EIGEN, q=Q, seed=4,
+                                     cache=cache)
+    assert cache.misses == 6 and cache.hits == 0       # a new f, not the state one
+    f = found[0].eigenfunction
+    assert f.columns == (0, 1)
+    still = STATES * np.array([1, 1, 0, 0])            # the same positions at rest
+    np.testing.assert_array_equal(f(STATES), f(still))
+    assert found[0].option.termination(STATES).any()
+    reused = discover_pinball_options(1, discovery=position, eigen=EIGEN, q=Q, seed=4,
+                                      cache=DiscoveryCache(tmp_path / "cache"))
+    assert reused[0].eigenfunction.columns == (0, 1)
+    assert_identical(found, reused)
+
+
 def test_a_damaged_entry_is_computed_again(tmp_path):
     cache = DiscoveryCache(tmp_path / "cache")
     first = discover(cache)

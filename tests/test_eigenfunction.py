@@ -359,3 +359,54 @@ def test_evaluating_no_observations_gives_an_empty_f(small_eig):
 def test_evaluating_observations_of_the_wrong_shape_is_refused(shape, small_eig):
     with pytest.raises(DatasetError, match=r"but f was trained on \(2,\)"):
         small_eig(np.zeros(shape, dtype=np.float32))
+
+
+# --- f over some columns of the observation -------------------------------------------------
+
+
+def _with_noise_columns(obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(N, 2) positions behind two columns of noise: (noise, noise, x, y)."""
+    return np.concatenate([rng.normal(size=(len(obs), 2)).astype(obs.dtype), obs], axis=1)
+
+
+def test_f_over_columns_is_f_learned_on_those_columns_alone(tworoom, tworoom_data, tmp_path):
+    rng = np.random.default_rng(3)
+    wide = tworoom_data._replace(obs=_with_noise_columns(tworoom_data.obs, rng),
+                                 next_obs=_with_noise_columns(tworoom_data.next_obs, rng))
+    config = LEARN["gdo-d3"]
+    eig = train_eigenfunction(wide, config, seed=0, columns=(2, 3))[0]
+    plain = train_eigenfunction(tworoom_data, config, seed=0)[0]
+    cells = cell_observations(tworoom, "xy")
+    f = eig(_with_noise_columns(cells, rng))
+    np.testing.assert_array_equal(f, plain(cells))            # the noise is never read
+    np.testing.assert_array_equal(f, eig(_with_noise_columns(cells, rng)))
+    assert eigenspace_cosine(f, fiedler_of_map(tworoom).eigenspace) >= 0.95
+    eig.flipped().save(tmp_path / "f")
+    loaded = Eigenfunction.load(tmp_path / "f")
+    assert loaded.columns == (2, 3)
+    np.testing.assert_array_equal(loaded(_with_noise_columns(cells, rng)), -f)
+    with pytest.raises(DatasetError, match=r"f reads columns \[2, 3\]"):
+        eig(cells)
+
+
+@pytest.mark.parametrize("columns, match", [
+    ((0, 0), "distinct non-negative integers"),
+    ((-1,), "distinct non-negative integers"),
+    ((), "distinct non-negative integers"),
+    ((0, 5), r"do not fit observations of shape \(2,\)"),
+])
+def test_train_eigenfunction_refuses_bad_columns(columns, match):
+    with pytest.raises(DatasetError, match=match):
+        train_eigenfunction(_valid_transitions(), TINY, columns=columns)
+
+
+@pytest.mark.parametrize("columns", [[0], [0, 0], ["x", 1], [-1, 0]])
+def test_load_refuses_columns_that_do_not_match_the_net(columns, small_eig, tmp_path):
+    small_eig.save(tmp_path)
+    path = tmp_path / "eigenfunction.json"
+    meta = json.loads(path.read_text())
+    assert meta["columns"] is None
+    meta["columns"] = columns
+    path.write_text(json.dumps(meta))
+    with pytest.raises(CheckpointError, match="inconsistent eigenfunction"):
+        Eigenfunction.load(tmp_path)

@@ -243,6 +243,7 @@ class CoverTimeRunConfig:
 
 OPTION_LEARNERS = ("fitted-q", "sgd", "cells")
 OPTION_REWARDS = ("goal", "pseudo")
+F_INPUTS = {"state": None, "position": (0, 1)}   # -> the observation columns f reads
 
 
 @dataclass(frozen=True)
@@ -277,6 +278,10 @@ class PinballDiscoveryConfig:
     passes: int = arg(10, "sgd: passes of off-policy Q-learning over the sampled transitions")
     max_option_steps: int = arg(200, "cap on one option run, in primitive steps, in "
                                      "sampling, in the agent and in Figure 4 (0: no cap)")
+    f_inputs: str = arg("state", "what f (and so each termination set) is learned over: state "
+                                 "(x, y, xdot, ydot), as the paper, or position (x, y) alone, "
+                                 "so a set is a region at any speed "
+                                 "(docs/results/later_options.md)", choices=tuple(F_INPUTS))
 
     def __post_init__(self):
         _require(0 <= self.option_gamma < 1,
@@ -297,6 +302,8 @@ class PinballDiscoveryConfig:
         _require(self.ridge > 0 and math.isfinite(self.ridge),
                  f"ridge must be a positive number, got {self.ridge}")
         _require(self.passes > 0, f"passes must be positive, got {self.passes}")
+        _require(self.f_inputs in F_INPUTS,
+                 f"f_inputs must be one of {', '.join(F_INPUTS)}, got {self.f_inputs!r}")
         _require(self.max_option_steps >= 0,
                  f"max_option_steps must be >= 0 (0: no cap), got {self.max_option_steps}")
 
@@ -304,6 +311,11 @@ class PinballDiscoveryConfig:
     def option_cap(self) -> int | None:
         """The duration cap of an option, None for none."""
         return self.max_option_steps or None
+
+    @property
+    def f_columns(self) -> tuple[int, ...] | None:
+        """The observation columns f is learned over (None: all of them)."""
+        return F_INPUTS[self.f_inputs]
 
 
 PINBALL_METHODS = ("flat", "base-pretrained", "dco")

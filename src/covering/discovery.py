@@ -150,7 +150,8 @@ def eigenfunction_parts(config: PinballConfig, discovery: PinballDiscoveryConfig
     """What the f of option `index` depends on: its cache key's parts. `previous` is the cache
     key of the option before it (None for the first)."""
     return {"env": env_identity(config), "trajectories": discovery.trajectories,
-            "trajectory_length": discovery.trajectory_length, "eigen": to_dict(eigen),
+            "trajectory_length": discovery.trajectory_length, "f_inputs": discovery.f_inputs,
+            "eigen": to_dict(eigen),
             "seed": seed, "index": index, "previous": previous}
 
 
@@ -173,7 +174,8 @@ def sample_and_learn_f(config: PinballConfig, options: tuple[Option, ...],
     f_seed = int(rng.integers(2**31))
 
     def learn_f():
-        f, stats = train_eigenfunction(data, eigen, seed=f_seed, progress=progress)
+        f, stats = train_eigenfunction(data, eigen, seed=f_seed, progress=progress,
+                                       columns=discovery.f_columns)
         if log is not None:
             log(f"option {index + 1}: f learned in {stats['seconds']:.1f} s")
         return f

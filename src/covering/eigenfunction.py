@@ -9,6 +9,7 @@ P) and repulsive states u, v independently from the dataset's states. The return
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -103,6 +104,9 @@ class Eigenfunction:
     """Orientation chosen for f (the sign of an eigenfunction is arbitrary)."""
     eigenvalues: np.ndarray | None = None
     """Estimates of lambda_1..lambda_d of I - P where the objective gives them (allo)."""
+    columns: tuple[int, ...] | None = None
+    """The observation columns f reads, as `train_eigenfunction(columns=)` chose them (None:
+    the whole observation). f is then a function of those alone, read from full observations."""
 
     @property
     def obs_shape(self) -> tuple[int, ...]:
@@ -111,6 +115,11 @@ class Eigenfunction:
     def learned(self, obs: np.ndarray, batch_size: int = 8192) -> np.ndarray:
         """All learned functions on a batch of observations, (N, d_learned)."""
         obs = np.asarray(obs)
+        if self.columns is not None:
+            if obs.ndim != 2 or obs.shape[1] <= max(self.columns):
+                raise DatasetError(f"observations have shape {obs.shape[1:]}, but f reads "
+                                   f"columns {list(self.columns)} of flat observations")
+            obs = _take_columns(obs, self.columns)
         if obs.shape[1:] != self.obs_shape:
             raise DatasetError(f"observations have shape {obs.shape[1:]}, but f was trained on "
                                f"{self.obs_shape}")
@@ -133,8 +142,7 @@ class Eigenfunction:
 
     def flipped(self) -> Eigenfunction:
         """The same eigenfunction with the opposite sign."""
-        return Eigenfunction(self.net, self.config, self.fixed_constant, self.ritz, -self.sign,
-                             self.eigenvalues)
+        return dataclasses.replace(self, sign=-self.sign)
 
     def save(self, directory: str | Path) -> None:
         """Write `eigenfunction.safetensors` and `eigenfunction.json` to `directory`."""
@@ -148,6 +156,7 @@ class Eigenfunction:
             "obs_shape": list(self.obs_shape), "fixed_constant": self.fixed_constant,
             "sign": self.sign,
             "eigenvalues": None if self.eigenvalues is None else self.eigenvalues.tolist(),
+            "columns": None if self.columns is None else list(self.columns),
         })
 
     @classmethod
@@ -169,10 +178,30 @@ class Eigenfunction:
                 raise ValueError(f"sign must be 1 or -1, got {sign}")
             eig = meta.get("eigenvalues")
             eigenvalues = None if eig is None else np.asarray(eig, dtype=np.float64)
+            columns = meta.get("columns")
+            columns = None if columns is None else _checked_columns(columns, obs_shape)
         except (KeyError, TypeError, ValueError, RuntimeError) as err:
             raise CheckpointError(f"{directory} holds an inconsistent eigenfunction ({err}): "
                                   "the files are corrupted or from another version") from None
-        return cls(net, config, fixed, ritz, sign, eigenvalues)
+        return cls(net, config, fixed, ritz, sign, eigenvalues, columns)
+
+
+def _take_columns(obs: np.ndarray, columns: tuple[int, ...]) -> np.ndarray:
+    """obs[:, columns] in C order (numpy's column pick is strided, and float32 sums over a
+    strided array round differently: f would depend on the layout)."""
+    return np.ascontiguousarray(obs[:, list(columns)])
+
+
+def _checked_columns(columns, obs_shape: tuple[int, ...] | None = None) -> tuple[int, ...]:
+    """`columns` as a tuple of distinct non-negative ints (as many as `obs_shape` holds)."""
+    columns = tuple(columns)
+    if (not columns or len(set(columns)) != len(columns)
+            or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 0
+                       for c in columns)):
+        raise ValueError(f"columns must be distinct non-negative integers, got {list(columns)}")
+    if obs_shape is not None and obs_shape != (len(columns),):
+        raise ValueError(f"columns {list(columns)} do not match the net's input {obs_shape}")
+    return columns
 
 
 # --- training --------------------------------------------------------------------------------
@@ -219,9 +248,24 @@ def rayleigh_ritz(values: np.ndarray, next_values: np.ndarray) -> np.ndarray:
 
 
 def train_eigenfunction(data: Transitions, config: EigenConfig = EigenConfig(), *,
-                        seed: int = 0, progress: bool = False) -> tuple[Eigenfunction, dict]:
-    """Fit f on `data`. Returns the eigenfunction and a dict of training statistics."""
+                        seed: int = 0, progress: bool = False,
+                        columns: tuple[int, ...] | None = None) -> tuple[Eigenfunction, dict]:
+    """Fit f on `data`. Returns the eigenfunction and a dict of training statistics.
+
+    `columns` learns f on those columns of flat observations alone (Pinball's positions are
+    (0, 1)); the returned f still takes whole observations."""
     check_transitions(data)
+    whole = data
+    if columns is not None:
+        try:
+            columns = _checked_columns(columns)
+        except ValueError as err:
+            raise DatasetError(str(err)) from None
+        if data.obs.ndim != 2 or data.obs.shape[1] <= max(columns):
+            raise DatasetError(f"columns {list(columns)} do not fit observations of shape "
+                               f"{data.obs.shape[1:]}: pick columns of flat observations")
+        data = data._replace(obs=_take_columns(data.obs, columns),
+                             next_obs=_take_columns(data.next_obs, columns))
     rng = np.random.default_rng(seed)
     generator = torch.Generator().manual_seed(int(rng.integers(2**62)))
     fixed = config.objective == "gdo"
@@ -278,9 +322,9 @@ def train_eigenfunction(data: Transitions, config: EigenConfig = EigenConfig(), 
     if config.objective == "allo":
         eigenvalues = _geometric_to_one_step(laplacian.allo_eigenvalues(duals).numpy(),
                                              config.pair_discount)
-    eig = Eigenfunction(net, config, fixed, eigenvalues=eigenvalues)
+    eig = Eigenfunction(net, config, fixed, eigenvalues=eigenvalues, columns=columns)
     if config.objective == "gdo" and config.d > 2:
-        eig.ritz = rayleigh_ritz(eig.learned(data.obs), eig.learned(data.next_obs))
+        eig.ritz = rayleigh_ritz(eig.learned(whole.obs), eig.learned(whole.next_obs))
     stats = {"seconds": seconds, "steps": len(losses), "final_loss": losses[-1], "losses": losses,
              "eigenvalues": None if eigenvalues is None else eigenvalues.tolist()}
     return eig, stats
