@@ -1,4 +1,4 @@
-"""Environments: grid worlds (and, in later issues, Pinball, MuJoCo point tasks, Atari).
+"""Environments: grid worlds, Pinball and the MuJoCo point tasks (Atari in a later issue).
 
 Importing `covering` registers them with Gymnasium under the `covering/` namespace.
 """
@@ -11,7 +11,7 @@ __all__ = ["GridMap", "MapError", "bundled_maps", "load_map", "parse_map", "regi
 
 
 def register_envs() -> None:
-    """Register `covering/Grid-v0` and the Pinball ids (idempotent)."""
+    """Register `covering/Grid-v0`, the Pinball ids and the point tasks (idempotent)."""
     if "covering/Grid-v0" not in registry:
         register(id="covering/Grid-v0", entry_point="covering.envs.grid:GridEnv")
     # Pinball (covering.envs.pinball): the paper's domain, then one id per bundled .cfg file,
@@ -31,6 +31,13 @@ def register_envs() -> None:
             register(id=env_id, entry_point="covering.envs.pinball.env:PinballEnv",
                      vector_entry_point="covering.envs.pinball.vector:PinballVectorEnv",
                      max_episode_steps=1000, kwargs={"config": config})
+
+    # The point tasks (covering.envs.point): 2000 steps, the paper's offline episodes.
+    for env_id, task in (("covering/PointMaze-v0", "maze"), ("covering/PointPush-v0", "push"),
+                         ("covering/PointFall-v0", "fall")):
+        if env_id not in registry:
+            register(id=env_id, entry_point="covering.envs.point.env:PointEnv",
+                     max_episode_steps=2000, kwargs={"task": task})
 
 
 register_envs()

@@ -1,0 +1,174 @@
+"""PointMaze, PointPush and PointFall as Gymnasium environments on the official `mujoco` bindings.
+
+    import gymnasium as gym, covering
+    env = gym.make("covering/PointFall-v0", observe_block=True)
+
+- Action (a0, a1) in [-1, 1] x [-0.25, 0.25], HIRO's: turn by a1, then move 0.2 a0 along the
+  heading. Here that is a velocity command to MuJoCo's actuators (0.2 a0 per 0.02 s step along
+  the new heading, a1 per step of turn), so contacts, not code, decide where the robot goes.
+- Observation (x, y, heading, vx, vy, vheading, 0.001 t), HIRO's 7 numbers, the heading in
+  [-pi, pi); with `observe_block=True` (PointPush and PointFall) the block's (x, y, z) follow.
+- Reward 8000 on reaching the goal (within `GOAL_RADIUS`), which ends the episode
+  (terminated); otherwise -(distance to the goal) / (the largest distance in the maze). HIRO
+  never ends an episode; here the goal does, so a return counts one arrival. Time limits are
+  the registration's (2000 steps, the paper's offline episodes) or the experiment's.
+- Start: the origin, with a heading drawn uniformly from [-pi, pi) (the paper).
+- info: `xy`, `fell` (PointFall: the robot is below the platforms, in the chasm, and can never
+  leave it) and `goal_reached`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from covering.envs.point.layouts import GOAL_RADIUS, LAYOUTS, heading_wrap
+from covering.envs.point.model import FRAME_SKIP, model_xml
+
+GOAL_REWARD = 8000.0
+MOVE_SCALE = 0.2
+"""HIRO: the robot moves 0.2 a0 along its heading per step."""
+OBS_SIZE = 7
+
+
+class PointEnv(gym.Env):
+    """One of HIRO's point tasks: `task` is "maze", "push" or "fall"."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, task: str = "maze", observe_block: bool = False,
+                 render_mode: str | None = None, render_size: int = 256,
+                 renderer: str = "auto"):
+        if task not in LAYOUTS:
+            raise ValueError(f"unknown point task {task!r}: use one of {', '.join(LAYOUTS)}")
+        self.layout = LAYOUTS[task]
+        if observe_block and not self.layout.block_axes:
+            raise ValueError(f"observe_block=True, but Point{task.capitalize()} has no block: "
+                             "leave it False")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.task, self.observe_block, self.render_mode = task, observe_block, render_mode
+        self._build_simulation()
+        self.dt = self.model.opt.timestep * FRAME_SKIP
+        self._goal = self.layout.goal
+        self._scale = self.layout.max_goal_distance
+        self._fall_z = self.layout.platform_height   # robot centre below it: in the chasm
+        self.action_space = spaces.Box(np.array([-1.0, -0.25], dtype=np.float32),
+                                       np.array([1.0, 0.25], dtype=np.float32), dtype=np.float32)
+        size = OBS_SIZE + (3 if observe_block else 0)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
+        self._render_size, self._renderer_kind, self._renderer = render_size, renderer, None
+        self._t = 0
+
+    def _build_simulation(self) -> None:
+        self.model = mujoco.MjModel.from_xml_string(model_xml(self.layout))
+        self.data = mujoco.MjData(self.model)
+        joints = [self.model.joint(name) for name in ("slide_x", "slide_y", "rot")]
+        self._qpos_index = np.array([j.qposadr[0] for j in joints])   # x, y, heading
+        self._qvel_index = np.array([j.dofadr[0] for j in joints])
+        self._heading = int(self._qpos_index[2])
+        self._robot = self.model.body("robot").id
+        self._block = self.model.body("block").id if self.layout.block_axes else None
+
+    # --- state ---------------------------------------------------------------------------
+
+    @property
+    def xy(self) -> np.ndarray:
+        return self.data.xpos[self._robot, :2].copy()
+
+    @property
+    def block_position(self) -> np.ndarray | None:
+        return None if self._block is None else self.data.xpos[self._block].copy()
+
+    @property
+    def fell(self) -> bool:
+        return self.layout.elevated and self.data.xpos[self._robot, 2] < self._fall_z
+
+    def _obs(self) -> np.ndarray:
+        obs = np.empty(self.observation_space.shape)
+        obs[:3] = self.data.qpos[self._qpos_index]
+        obs[2] = heading_wrap(obs[2])
+        obs[3:6] = self.data.qvel[self._qvel_index]
+        obs[6] = 0.001 * self._t
+        if self.observe_block:
+            obs[7:] = self.data.xpos[self._block]
+        return obs
+
+    def _info(self, reached: bool) -> dict:
+        return {"xy": self.xy, "fell": bool(self.fell), "goal_reached": bool(reached)}
+
+    # --- gymnasium -----------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self._heading] = self.np_random.uniform(-math.pi, math.pi)
+        mujoco.mj_forward(self.model, self.data)
+        self._t = 0
+        return self._obs(), self._info(False)
+
+    def step(self, action):
+        move, turn = self._checked(action)
+        qpos, xpos = self.data.qpos, self.data.xpos
+        heading = qpos[self._heading] + turn
+        speed = MOVE_SCALE * move / self.dt
+        ctrl = self.data.ctrl
+        ctrl[0], ctrl[1], ctrl[2] = speed * math.cos(heading), speed * math.sin(heading), \
+            turn / self.dt
+        mujoco.mj_step(self.model, self.data, nstep=FRAME_SKIP)
+        self._t += 1
+        robot = xpos[self._robot]
+        distance = math.hypot(robot[0] - self._goal[0], robot[1] - self._goal[1])
+        fell = self.layout.elevated and robot[2] < self._fall_z
+        reached = distance <= GOAL_RADIUS and not fell
+        reward = GOAL_REWARD if reached else -distance / self._scale
+        info = {"xy": robot[:2].copy(), "fell": bool(fell), "goal_reached": reached}
+        return self._obs(), reward, reached, False, info
+
+    def _checked(self, action) -> tuple[float, float]:
+        """(move, turn) from an action, refused in one line when it is outside the space."""
+        action = np.asarray(action)
+        if action.shape != (2,) or not np.issubdtype(action.dtype, np.number):
+            raise ValueError(f"action must be 2 numbers (move, turn), shape (2,); got shape "
+                             f"{action.shape} of {action.dtype}")
+        move, turn = float(action[0]), float(action[1])
+        if not (-1.0 <= move <= 1.0 and -0.25 <= turn <= 0.25):   # NaN fails here too
+            raise ValueError(f"action {action.tolist()} is not in the action space "
+                             "[-1, 1] x [-0.25, 0.25]: clip it to the space")
+        return move, turn
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from covering.envs.point.render import make_renderer
+        if self._renderer is None:
+            self._renderer = make_renderer(self, self._renderer_kind, self._render_size)
+        return self._renderer(self)
+
+    def close(self):
+        if self._renderer is not None and hasattr(self._renderer, "close"):
+            self._renderer.close()
+        self._renderer = None
+
+    # --- pickling (the MuJoCo objects are rebuilt, then given the whole integration state) --
+
+    def __getstate__(self):
+        state = {k: v for k, v in self.__dict__.items()
+                 if k not in ("model", "data", "_renderer")}
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, physics, spec)
+        state["_physics"] = physics
+        return state
+
+    def __setstate__(self, state):
+        physics = state.pop("_physics")
+        self.__dict__.update(state)
+        self._build_simulation()
+        self._renderer = None
+        mujoco.mj_setState(self.model, self.data, physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(self.model, self.data)
