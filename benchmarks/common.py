@@ -21,6 +21,16 @@ def write_results(path: str, **payload) -> None:
         **payload})
 
 
+def report(out: str | None, as_json: bool, results: dict, meta: dict, table: str) -> None:
+    """Print the table (or, with `as_json`, one JSON object of the results and their meta),
+    and write all three to `out` where given."""
+    import json
+
+    if out:
+        write_results(out, results=results, meta=meta, table=table)
+    print(json.dumps({"results": results, "meta": meta}, indent=2) if as_json else table)
+
+
 def option_inputs(seed: int, index: int, discovery, *, cache=None, eigen=None, q=None,
                   config: str = "pinball_medium_gp1"):
     """The data and f that Pinball discovery builds for option `index` (0-based) of `seed`: the

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import json
 import math
 import os
 import platform
@@ -397,14 +396,10 @@ def main(argv: list[str] | None = None) -> int:
         cells = [results[c][name] for c in CONFIGS]
         lines.append(f"{desc:<44}" + "".join(f"{r['steps_per_s']:>18,.0f} "
                                              f"({r['ratio']:>7.1f}x)" for r in cells))
-    table = "\n".join(lines)
-    if args.out:
-        # The shared result-file format (command, date, machine); benchmarks/ is on sys.path
-        # when this file runs as a script.
-        from common import write_results
+    # benchmarks/ is on sys.path when this file runs as a script
+    from common import report
 
-        write_results(args.out, results=results, meta=meta, table=table)
-    print(json.dumps({"results": results, "meta": meta}, indent=2) if args.json else table)
+    report(args.out, args.json, results, meta, "\n".join(lines))
     return 0
 
 

@@ -43,10 +43,22 @@ def corridor_step(x: np.ndarray, action: np.ndarray) -> np.ndarray:
     return np.clip(x + np.where(action == 1, 0.05, -0.05)[:, None], 0, 1)
 
 
-def walk_corridor(option, steps: int) -> np.ndarray:
+def continuous_corridor_data(rng: np.random.Generator, n: int = 4000) -> Transitions:
+    """The corridor with a continuous action a in [-1, 1]: x' = clip(x + 0.05 a, 0, 1)."""
+    obs = rng.uniform(0, 1, size=(n, 1))
+    action = rng.uniform(-1, 1, size=(n, 1))
+    return Transitions(obs, action, continuous_corridor_step(obs, action),
+                       np.zeros(n, dtype=bool))
+
+
+def continuous_corridor_step(x: np.ndarray, action: np.ndarray) -> np.ndarray:
+    return np.clip(x + 0.05 * np.clip(action, -1, 1), 0, 1)
+
+
+def walk_corridor(option, steps: int, step=corridor_step) -> np.ndarray:
     """Run `option` greedily for `steps` steps from 50 states above its threshold (f = x);
     a walk stays where it enters the termination set."""
     x = np.linspace(option.threshold + 0.01, 1.0, 50)[:, None]
     for _ in range(steps):
-        x = np.where(option.termination(x)[:, None], x, corridor_step(x, option.policy(x)))
+        x = np.where(option.termination(x)[:, None], x, step(x, option.policy(x)))
     return x

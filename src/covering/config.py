@@ -179,6 +179,47 @@ class DQNConfig:
 
 
 @dataclass(frozen=True)
+class DDPGConfig:
+    """DDPG (Lillicrap et al. 2016) for the point tasks' option policies. The paper uses "the
+    same hyperparameters as Wu et al. (2019)", whose appendix we could not read; these are a
+    proxy from HIRO's configs (`efficient-hrl` base_uvf.gin, train_uvf.gin;
+    ../shared/specs/learners.md): actor 2 x 300, critic 300 on the state, the action joined,
+    then 300; Adam 1e-4 (actor) and 1e-3 (critic); batch 100; gamma 0.99; tau 0.001;
+    Gaussian exploration 0.1 of the action range's half-width (HIRO's Point config)."""
+
+    actor_hidden: tuple[int, ...] = arg((300, 300), "hidden layer widths of the actor")
+    critic_hidden: tuple[int, int] = arg((300, 300), "the critic's layer on the state, then "
+                                                     "its layer on (that, action)")
+    actor_lr: float = arg(1e-4, "Adam learning rate of the actor")
+    critic_lr: float = arg(1e-3, "Adam learning rate of the critic")
+    batch_size: int = arg(100, "transitions per update")
+    gamma: float = arg(0.99, "discount")
+    tau: float = arg(0.001, "target networks' update rate per step")
+    exploration_noise: float = arg(0.1, "std of the Gaussian exploration noise, as a fraction "
+                                        "of the action range's half-width")
+    target_noise: float = arg(0.0, "TD3-style target smoothing: std of the noise added to the "
+                                   "target action (fraction of the half-width; 0: none)")
+    target_noise_clip: float = arg(0.5, "clip of the target noise (fraction of the half-width)")
+    train_steps: int = arg(20000, "updates of an offline fit (Algorithm 1, line 6)")
+
+    def __post_init__(self):
+        _require(len(self.actor_hidden) >= 1 and all(h > 0 for h in self.actor_hidden),
+                 f"actor_hidden must list positive layer widths, got {self.actor_hidden}")
+        _require(len(self.critic_hidden) == 2 and all(h > 0 for h in self.critic_hidden),
+                 f"critic_hidden must be two positive widths, got {self.critic_hidden}")
+        _require(self.actor_lr > 0 and self.critic_lr > 0,
+                 f"learning rates must be positive, got {self.actor_lr} and {self.critic_lr}")
+        _require(self.batch_size > 1, f"batch_size must be at least 2, got {self.batch_size}")
+        _require(0 <= self.gamma < 1, f"gamma must be in [0, 1), got {self.gamma}")
+        _require(0 < self.tau <= 1, f"tau must be in (0, 1], got {self.tau}")
+        for name in ("exploration_noise", "target_noise", "target_noise_clip"):
+            value = getattr(self, name)
+            _require(value >= 0 and math.isfinite(value),
+                     f"{name} must be a non-negative number, got {value}")
+        _require(self.train_steps > 0, f"train_steps must be positive, got {self.train_steps}")
+
+
+@dataclass(frozen=True)
 class EigenRunConfig:
     """One eigenfunction-quality run: sample walks on a map, learn f, compare it with the exact
     Fiedler vector (the `eigen` task of `covering sweep`, and `covering eigen`)."""

@@ -1,10 +1,13 @@
-"""The networks the deep learners share: an MLP, the paper's Atari torso, and PyTorch's default
-initialisation drawn from an explicit generator (so one seed gives one network)."""
+"""The networks the deep learners share: an MLP, the paper's Atari torso, an input scaling, and
+PyTorch's default initialisation drawn from an explicit generator (so one seed gives one
+network)."""
 
 from __future__ import annotations
 
+import copy
 import math
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -38,6 +41,58 @@ def cnn(shape: tuple[int, ...], hidden: tuple[int, ...], out_dim: int) -> nn.Seq
     with torch.no_grad():
         flat = torso(torch.zeros(1, channels, height, width)).shape[1]
     return nn.Sequential(torso, mlp(flat, hidden, out_dim))
+
+
+class ScaledInput(nn.Module):
+    """Observations in [low, high] to about [-1, 1] (a buffer, so saved with the weights)."""
+
+    def __init__(self, low: np.ndarray, high: np.ndarray):
+        super().__init__()
+        low, high = np.asarray(low, np.float32), np.asarray(high, np.float32)
+        self.register_buffer("centre", torch.as_tensor((low + high) / 2))
+        self.register_buffer("half_width", torch.as_tensor(np.maximum((high - low) / 2, 1e-6)))
+
+    @property
+    def dim(self) -> int:
+        return int(self.centre.shape[0])
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return (obs.float() - self.centre) / self.half_width
+
+
+class TargetNetwork:
+    """A copy of a network that trails it: after every update, target <- (1 - tau) target +
+    tau online over the floating tensors (weights, batch-norm statistics), and the integer
+    ones (batch-norm counters) copied."""
+
+    def __init__(self, online: nn.Module):
+        self.net = copy.deepcopy(online).eval()
+        self.net.requires_grad_(False)
+        pairs = list(zip(self.net.state_dict().values(), online.state_dict().values(),
+                         strict=True))
+        floating = [(t, o) for t, o in pairs if t.dtype.is_floating_point]
+        self._tracked, self._tracking = [t for t, _ in floating], [o for _, o in floating]
+        self._counters = [(t, o) for t, o in pairs if not t.dtype.is_floating_point]
+
+    @torch.no_grad()
+    def track(self, tau: float) -> None:
+        torch._foreach_lerp_(self._tracked, self._tracking, tau)
+        for tracked, online in self._counters:
+            tracked.copy_(online)
+
+
+def prefixed_tensors(nets: dict[str, nn.Module]) -> dict[str, torch.Tensor]:
+    """The state dicts of `nets` as one flat dict (for one safetensors file), each key led by
+    its net's name."""
+    return {f"{name}.{key}": value for name, net in nets.items()
+            for key, value in net.state_dict().items()}
+
+
+def load_prefixed_tensors(nets: dict[str, nn.Module], tensors: dict[str, torch.Tensor]) -> None:
+    """Load what `prefixed_tensors` wrote back into `nets` (strict: every key must match)."""
+    for name, net in nets.items():
+        net.load_state_dict({key.removeprefix(f"{name}."): value
+                             for key, value in tensors.items() if key.startswith(f"{name}.")})
 
 
 def reset_parameters(net: nn.Module, generator: torch.Generator) -> None:

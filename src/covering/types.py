@@ -18,7 +18,8 @@ class Transitions(NamedTuple):
     obs: np.ndarray
     """(N, *obs_shape) observation before the step."""
     action: np.ndarray
-    """(N,) int64 primitive action taken (also inside options)."""
+    """The primitive action taken (also inside options): (N,) int64 where actions are
+    discrete, (N, action_dim) float where they are continuous (the point tasks)."""
     next_obs: np.ndarray
     """(N, *obs_shape) observation after the step."""
     continues: np.ndarray

@@ -17,7 +17,6 @@ seed gives one run.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,8 +26,16 @@ from torch import nn
 
 from covering.config import DQNConfig, from_dict, to_dict
 from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
+from covering.learners.offline import offline_data
 from covering.learners.qlearning import epsilon_greedy
-from covering.nets import mlp, reset_parameters
+from covering.nets import (
+    ScaledInput,
+    TargetNetwork,
+    load_prefixed_tensors,
+    mlp,
+    prefixed_tensors,
+    reset_parameters,
+)
 from covering.types import Transitions
 
 FORMAT = "covering.dqn/1"
@@ -51,13 +58,11 @@ class QNetwork(nn.Module):
     def __init__(self, obs_dim: int, n_actions: int, config: DQNConfig,
                  obs_low: np.ndarray, obs_high: np.ndarray):
         super().__init__()
+        self.scale = ScaledInput(obs_low, obs_high)
         self.body = mlp(obs_dim, config.hidden, n_actions, batch_norm=config.batch_norm)
-        low, high = np.asarray(obs_low, np.float32), np.asarray(obs_high, np.float32)
-        self.register_buffer("centre", torch.as_tensor((low + high) / 2))
-        self.register_buffer("half_width", torch.as_tensor(np.maximum((high - low) / 2, 1e-6)))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.body((obs.float() - self.centre) / self.half_width)
+        return self.body(self.scale(obs))
 
 
 class DoubleDQN:
@@ -69,21 +74,14 @@ class DoubleDQN:
         self.n_actions = n_actions
         self.online = QNetwork(obs_dim, n_actions, config, obs_low, obs_high)
         reset_parameters(self.online, generator)
-        self.target = copy.deepcopy(self.online).eval()
-        self.target.requires_grad_(False)
+        self._target = TargetNetwork(self.online)
+        self.target = self._target.net
         self.optimiser = torch.optim.Adam(self.online.parameters(), lr=config.lr)
         self.updates = 0
-        # the target's tensors that track the online net's (weights, batch-norm statistics),
-        # and the integer counters it copies
-        pairs = list(zip(self.target.state_dict().values(), self.online.state_dict().values(),
-                         strict=True))
-        floating = [(t, o) for t, o in pairs if t.dtype.is_floating_point]
-        self._tracked, self._tracking = [t for t, _ in floating], [o for _, o in floating]
-        self._counters = [(t, o) for t, o in pairs if not t.dtype.is_floating_point]
 
     @property
     def obs_dim(self) -> int:
-        return int(self.online.centre.shape[0])
+        return self.online.scale.dim
 
     def values(self, obs: np.ndarray) -> np.ndarray:
         """Q_online(s, .) for a batch of observations (evaluation mode)."""
@@ -122,10 +120,7 @@ class DoubleDQN:
         self.optimiser.zero_grad(set_to_none=True)
         loss.backward()
         self.optimiser.step()
-        with torch.no_grad():
-            torch._foreach_lerp_(self._tracked, self._tracking, self.config.tau)
-            for tracked, online in self._counters:
-                tracked.copy_(online)
+        self._target.track(self.config.tau)
         self.updates += 1
         return float(loss.detach())
 
@@ -136,32 +131,19 @@ class DoubleDQN:
         """`steps` (default `config.train_steps`) updates on minibatches drawn uniformly from a
         fixed dataset; a terminal transition (its next state ends the episode or option) does
         not bootstrap, and `bounds` clip the targets. Returns the loss of each update."""
-        n = len(action)
-        if n == 0:
-            raise ValueError("the dataset holds no transitions: sample some before fitting")
-        if not (np.isfinite(reward).all() and np.isfinite(obs).all()
-                and np.isfinite(next_obs).all()):
-            raise ValueError("the dataset holds NaN or infinite rewards or observations")
-        obs_t = torch.as_tensor(np.asarray(obs, np.float32))
-        next_t = torch.as_tensor(np.asarray(next_obs, np.float32))
-        action_t = torch.as_tensor(np.asarray(action, np.int64))
-        reward_t = torch.as_tensor(np.asarray(reward, np.float32))
-        discount_t = torch.as_tensor(np.where(terminal, 0.0, self.config.gamma),
-                                     dtype=torch.float32)
-        losses = []
-        for _ in range(self.config.train_steps if steps is None else steps):
-            i = torch.randint(n, (self.config.batch_size,), generator=generator)
-            losses.append(self.update(obs_t[i], action_t[i], reward_t[i], discount_t[i],
-                                      next_t[i], bounds=bounds))
-        return losses
+        data = offline_data(obs, action, reward, next_obs, terminal, self.config.gamma)
+        steps = self.config.train_steps if steps is None else steps
+        return [self.update(*batch, bounds=bounds)
+                for batch in data.minibatches(self.config.batch_size, steps, generator)]
 
     # --- files: safetensors weights + JSON, written atomically; nothing is unpickled ---------
 
+    def _nets(self) -> dict[str, nn.Module]:
+        return {"online": self.online, "target": self.target}
+
     def save(self, directory: str | Path) -> None:
         directory = Path(directory)
-        tensors = {f"online.{k}": v for k, v in self.online.state_dict().items()}
-        tensors.update({f"target.{k}": v for k, v in self.target.state_dict().items()})
-        save_tensors(directory / "dqn.safetensors", tensors)
+        save_tensors(directory / "dqn.safetensors", prefixed_tensors(self._nets()))
         atomic_write_json(directory / "dqn.json", {
             "format": FORMAT, "obs_dim": self.obs_dim, "n_actions": self.n_actions,
             "updates": self.updates, "config": to_dict(self.config)})
@@ -176,9 +158,7 @@ class DoubleDQN:
             dim = int(meta["obs_dim"])
             dqn = cls(dim, int(meta["n_actions"]), config, obs_low=-np.ones(dim),
                       obs_high=np.ones(dim), generator=torch.Generator().manual_seed(0))
-            for name, net in (("online", dqn.online), ("target", dqn.target)):
-                net.load_state_dict({k.removeprefix(f"{name}."): v for k, v in tensors.items()
-                                     if k.startswith(f"{name}.")})
+            load_prefixed_tensors(dqn._nets(), tensors)
             dqn.updates = int(meta["updates"])
         except (KeyError, TypeError, ValueError, RuntimeError) as err:
             raise CheckpointError(f"{directory} is inconsistent ({err}): the files are "

@@ -26,13 +26,14 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from covering.envs.point.layouts import GOAL_RADIUS, LAYOUTS, heading_wrap
+from covering.envs.point.layouts import GOAL_RADIUS, LAYOUTS
 from covering.envs.point.model import FRAME_SKIP, model_xml
 
 GOAL_REWARD = 8000.0
 MOVE_SCALE = 0.2
 """HIRO: the robot moves 0.2 a0 along its heading per step."""
 OBS_SIZE = 7
+TWO_PI = 2 * math.pi
 
 
 class PointEnv(gym.Env):
@@ -68,9 +69,9 @@ class PointEnv(gym.Env):
         self.model = mujoco.MjModel.from_xml_string(model_xml(self.layout))
         self.data = mujoco.MjData(self.model)
         joints = [self.model.joint(name) for name in ("slide_x", "slide_y", "rot")]
-        self._qpos_index = np.array([j.qposadr[0] for j in joints])   # x, y, heading
-        self._qvel_index = np.array([j.dofadr[0] for j in joints])
-        self._heading = int(self._qpos_index[2])
+        self._qpos_index = tuple(int(j.qposadr[0]) for j in joints)   # x, y, heading
+        self._qvel_index = tuple(int(j.dofadr[0]) for j in joints)
+        self._heading = self._qpos_index[2]
         self._robot = self.model.body("robot").id
         self._block = self.model.body("block").id if self.layout.block_axes else None
 
@@ -89,14 +90,13 @@ class PointEnv(gym.Env):
         return self.layout.elevated and self.data.xpos[self._robot, 2] < self._fall_z
 
     def _obs(self) -> np.ndarray:
-        obs = np.empty(self.observation_space.shape)
-        obs[:3] = self.data.qpos[self._qpos_index]
-        obs[2] = heading_wrap(obs[2])
-        obs[3:6] = self.data.qvel[self._qvel_index]
-        obs[6] = 0.001 * self._t
+        qpos, qvel = self.data.qpos, self.data.qvel
+        (x, y, heading), (vx, vy, vheading) = self._qpos_index, self._qvel_index
+        robot = (qpos[x], qpos[y], (qpos[heading] + math.pi) % TWO_PI - math.pi,
+                 qvel[vx], qvel[vy], qvel[vheading], 0.001 * self._t)
         if self.observe_block:
-            obs[7:] = self.data.xpos[self._block]
-        return obs
+            return np.concatenate([robot, self.data.xpos[self._block]])
+        return np.array(robot)
 
     def _info(self, reached: bool) -> dict:
         return {"xy": self.xy, "fell": bool(self.fell), "goal_reached": bool(reached)}
@@ -113,29 +113,27 @@ class PointEnv(gym.Env):
 
     def step(self, action):
         move, turn = self._checked(action)
-        qpos, xpos = self.data.qpos, self.data.xpos
-        heading = qpos[self._heading] + turn
+        data = self.data
+        heading = data.qpos[self._heading] + turn
         speed = MOVE_SCALE * move / self.dt
-        ctrl = self.data.ctrl
-        ctrl[0], ctrl[1], ctrl[2] = speed * math.cos(heading), speed * math.sin(heading), \
-            turn / self.dt
-        mujoco.mj_step(self.model, self.data, nstep=FRAME_SKIP)
+        data.ctrl[:] = (speed * math.cos(heading), speed * math.sin(heading), turn / self.dt)
+        mujoco.mj_step(self.model, data, nstep=FRAME_SKIP)
         self._t += 1
-        robot = xpos[self._robot]
-        distance = math.hypot(robot[0] - self._goal[0], robot[1] - self._goal[1])
-        fell = self.layout.elevated and robot[2] < self._fall_z
+        x, y, z = data.xpos[self._robot].tolist()
+        distance = math.hypot(x - self._goal[0], y - self._goal[1])
+        fell = self.layout.elevated and z < self._fall_z
         reached = distance <= GOAL_RADIUS and not fell
         reward = GOAL_REWARD if reached else -distance / self._scale
-        info = {"xy": robot[:2].copy(), "fell": bool(fell), "goal_reached": reached}
+        info = {"xy": np.array((x, y)), "fell": fell, "goal_reached": reached}
         return self._obs(), reward, reached, False, info
 
     def _checked(self, action) -> tuple[float, float]:
         """(move, turn) from an action, refused in one line when it is outside the space."""
         action = np.asarray(action)
-        if action.shape != (2,) or not np.issubdtype(action.dtype, np.number):
+        if action.shape != (2,) or action.dtype.kind not in "fiu":
             raise ValueError(f"action must be 2 numbers (move, turn), shape (2,); got shape "
                              f"{action.shape} of {action.dtype}")
-        move, turn = float(action[0]), float(action[1])
+        move, turn = action.tolist()
         if not (-1.0 <= move <= 1.0 and -0.25 <= turn <= 0.25):   # NaN fails here too
             raise ValueError(f"action {action.tolist()} is not in the action space "
                              "[-1, 1] x [-0.25, 0.25]: clip it to the space")

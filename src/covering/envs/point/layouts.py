@@ -9,7 +9,6 @@ origin and row i grows along +y.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -114,7 +113,3 @@ LAYOUTS = {
                    goal=(0.0, 3.375 * S), block_axes="yz", elevated=True),
 }
 
-
-def heading_wrap(angle: np.ndarray | float) -> np.ndarray | float:
-    """An angle in [-pi, pi)."""
-    return (np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi

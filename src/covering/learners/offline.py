@@ -1,0 +1,45 @@
+"""What the deep learners' offline fits share (Algorithm 1, line 6): a fixed dataset checked
+and turned into tensors once, and minibatches drawn from it by an explicit generator."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import NamedTuple
+
+import numpy as np
+import torch
+
+
+class OfflineData(NamedTuple):
+    """A fixed dataset as tensors; `discount` is gamma, or 0 where the next state is terminal."""
+
+    obs: torch.Tensor
+    action: torch.Tensor
+    reward: torch.Tensor
+    discount: torch.Tensor
+    next_obs: torch.Tensor
+
+    def minibatches(self, batch_size: int, steps: int,
+                    generator: torch.Generator) -> Iterator[tuple[torch.Tensor, ...]]:
+        """`steps` minibatches (obs, action, reward, discount, next_obs), each drawn
+        uniformly with replacement."""
+        n = len(self.reward)
+        for _ in range(steps):
+            i = torch.randint(n, (batch_size,), generator=generator)
+            yield tuple(t[i] for t in self)
+
+
+def offline_data(obs: np.ndarray, action: np.ndarray, reward: np.ndarray, next_obs: np.ndarray,
+                 terminal: np.ndarray, gamma: float, action_dtype=np.int64) -> OfflineData:
+    """The dataset checked (not empty, no NaN) and as tensors; float32 observations."""
+    n = len(reward)
+    if n == 0:
+        raise ValueError("the dataset holds no transitions: sample some before fitting")
+    arrays = [np.asarray(a, np.float32) for a in (obs, reward, next_obs)]
+    action = np.asarray(action)
+    if not (all(np.isfinite(a).all() for a in arrays) and np.isfinite(action).all()):
+        raise ValueError("the dataset holds NaN or infinite rewards, actions or observations")
+    obs_t, reward_t, next_t = (torch.as_tensor(a) for a in arrays)
+    discount = torch.as_tensor(np.where(terminal, 0.0, gamma), dtype=torch.float32)
+    return OfflineData(obs_t, torch.as_tensor(action.astype(action_dtype)), reward_t, discount,
+                       next_t)

@@ -1,0 +1,111 @@
+"""DDPG: a one-step problem whose best action is known, an option that walks a continuous
+corridor to its set, target smoothing, determinism, files and bad input."""
+
+import numpy as np
+import pytest
+import torch
+from mdps import continuous_corridor_data, continuous_corridor_step, walk_corridor
+
+from covering.config import ConfigError, DDPGConfig
+from covering.io import CheckpointError
+from covering.learners.ddpg import DDPG, DDPGPolicyLearner
+from covering.options import build_option
+
+TINY = DDPGConfig(actor_hidden=(32, 32), critic_hidden=(32, 32), actor_lr=1e-3, critic_lr=3e-3,
+                  batch_size=64, tau=0.05, gamma=0.9, train_steps=1500)
+
+
+def bandit(config=TINY, seed=0, steps=None):
+    """One step from s in [-1, 1], reward -(a - s / 2)^2, then the end: mu*(s) = s / 2."""
+    rng = np.random.default_rng(seed)
+    obs = rng.uniform(-1, 1, size=(2000, 1))
+    action = rng.uniform(-1, 1, size=(2000, 1))
+    reward = -((action - obs / 2) ** 2)[:, 0]
+    ddpg = DDPG(-np.ones(1), np.ones(1), -np.ones(1), np.ones(1), config,
+                generator=torch.Generator().manual_seed(seed))
+    losses = ddpg.fit_offline(obs, action, reward, obs, np.ones(2000, bool),
+                              torch.Generator().manual_seed(seed + 1), steps=steps)
+    return ddpg, losses
+
+
+STATES = np.linspace(-1, 1, 21)[:, None]
+
+
+@pytest.mark.parametrize("target_noise", [0.0, 0.2], ids=["ddpg", "td3-smoothing"])
+def test_offline_ddpg_finds_the_best_action_of_a_one_step_problem(target_noise):
+    ddpg, losses = bandit(DDPGConfig(**{**TINY.__dict__, "target_noise": target_noise}))
+    error = np.abs(ddpg.actions(STATES) - STATES / 2)   # a ReLU critic's maximiser: near
+    assert error.max() < 0.13 and error.mean() < 0.06   # s / 2, not on it (breaks give ~0.5)
+    assert np.mean(losses[-100:]) < 0.2 * np.mean(losses[:100])
+    # the critic has the right shape: Q(s, a) = -(a - s / 2)^2
+    with torch.no_grad():
+        q = ddpg.critic(torch.zeros(3, 1), torch.tensor([[0.0], [0.5], [-0.5]])).numpy()
+    np.testing.assert_allclose(q, [0.0, -0.25, -0.25], atol=0.06)
+
+
+def test_goal_reward_ddpg_option_walks_a_continuous_corridor_to_its_set():
+    """f = x, the set is the lowest tenth, up to 18 steps of 0.05 away; the actor must lead
+    every start there (the best action is -1 everywhere)."""
+    rng = np.random.default_rng(0)
+    learner = DDPGPolicyLearner((0.0,), (1.0,), (-1.0,), (1.0,),
+                                DDPGConfig(**{**TINY.__dict__, "train_steps": 3000}),
+                                bounds=(0.0, 1.0))
+    option, _ = build_option(continuous_corridor_data(rng), lambda x: x[:, 0], 10, learner,
+                             orient="none", reward="goal", rng=rng)
+    assert option.policy.info["updates"] == 3000
+    assert option.policy(np.array([[0.5]])).shape == (1, 1)
+    assert option.termination(walk_corridor(option, 30, continuous_corridor_step)).all()
+
+
+def test_act_adds_noise_within_the_bounds():
+    ddpg, _ = bandit(steps=5)
+    obs = np.array([0.3])
+    np.testing.assert_array_equal(ddpg.act(obs, np.random.default_rng(0), noise=0.0),
+                                  ddpg.actions(obs[None])[0])
+    noisy = np.array([ddpg.act(obs, np.random.default_rng(i), noise=5.0) for i in range(50)])
+    assert noisy.min() >= -1 and noisy.max() <= 1 and noisy.std() > 0.3
+
+
+def test_offline_ddpg_is_deterministic_per_seed():
+    first, second, other = bandit(seed=3, steps=200)[0], bandit(seed=3, steps=200)[0], \
+        bandit(seed=4, steps=200)[0]
+    np.testing.assert_array_equal(first.actions(STATES), second.actions(STATES))
+    assert not np.array_equal(first.actions(STATES), other.actions(STATES))
+
+
+def test_save_and_load_round_trip(tmp_path):
+    ddpg, _ = bandit(steps=50)
+    ddpg.save(tmp_path / "ddpg")
+    loaded = DDPG.load(tmp_path / "ddpg")
+    np.testing.assert_array_equal(loaded.actions(STATES), ddpg.actions(STATES))
+    assert loaded.updates == 50 and loaded.config == ddpg.config
+    for name, net in ddpg._nets().items():
+        a, b = loaded._nets()[name].state_dict(), net.state_dict()
+        assert all(torch.equal(a[k], b[k]) for k in b), name
+
+
+def test_corrupted_checkpoint_is_refused(tmp_path):
+    ddpg, _ = bandit(steps=2)
+    ddpg.save(tmp_path / "ddpg")
+    weights = tmp_path / "ddpg" / "ddpg.safetensors"
+    weights.write_bytes(weights.read_bytes()[:100])
+    with pytest.raises(CheckpointError, match="corrupted"):
+        DDPG.load(tmp_path / "ddpg")
+
+
+def test_bad_input_gets_a_clear_error():
+    ddpg, _ = bandit(steps=1)
+    with pytest.raises(ValueError, match=r"shape \(N, 1\)"):
+        ddpg.actions(np.zeros((3, 2)))
+    obs = np.zeros((4, 1))
+    with pytest.raises(ValueError, match="NaN"):
+        ddpg.fit_offline(obs, obs, np.full(4, np.nan), obs, np.zeros(4, bool), torch.Generator())
+    with pytest.raises(ValueError, match="no transitions"):
+        ddpg.fit_offline(obs[:0], obs[:0], np.zeros(0), obs[:0], np.zeros(0, bool),
+                         torch.Generator())
+    with pytest.raises(ValueError, match="action_high must exceed action_low"):
+        DDPG(-np.ones(1), np.ones(1), np.ones(1), np.ones(1), generator=torch.Generator())
+    for bad in ({"tau": 0.0}, {"gamma": 1.0}, {"actor_hidden": ()}, {"critic_hidden": (3,)},
+                {"batch_size": 1}, {"target_noise": -0.1}, {"critic_lr": 0.0}):
+        with pytest.raises(ConfigError):
+            DDPGConfig(**bad)
