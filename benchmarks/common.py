@@ -61,10 +61,13 @@ def option_inputs(seed: int, index: int, discovery, *, cache=None, eigen=None, q
 
 
 def add_option_arguments(parser, k: float) -> None:
-    """--option, --k and --cache: which discovered option to rebuild, and where the cache is."""
+    """--option, --k, --cache and --f-inputs: which discovered option to rebuild, where the
+    cache is, and what f is learned over."""
     parser.add_argument("--option", type=int, default=3, help="1-based index of the option")
     parser.add_argument("--k", type=float, default=k)
     parser.add_argument("--cache", default=None, help="a discovery cache to read from")
+    parser.add_argument("--f-inputs", choices=("state", "position"), default="state",
+                        help="what discovery learns f over (discovery.f_inputs)")
 
 
 def option_setup(args):
@@ -79,4 +82,4 @@ def option_setup(args):
     torch.set_num_threads(1)
     cache = None if args.cache is None else DiscoveryCache(args.cache)
     return (load_config("pinball_medium_gp1"), EigenConfig(eta=1.0), QConfig(),
-            PinballDiscoveryConfig(k=args.k), cache)
+            PinballDiscoveryConfig(k=args.k, f_inputs=args.f_inputs), cache)

@@ -12,7 +12,7 @@ from the start. Prints one line per variant, and with --explain where the set li
 behaviour's own trajectories reach it from those starts, and the learned values there:
 
     python benchmarks/later_options.py --seed 1 --option 3 --k 10 --cache runs/discovery-cache \
-        [--variants default dqn] [--explain] [--f-inputs xy]
+        [--variants default dqn] [--explain] [--f-inputs position]
 """
 
 from __future__ import annotations
@@ -28,12 +28,11 @@ from common import (  # benchmarks/ is on sys.path when a script runs
     option_setup,
 )
 
-from covering.config import DQNConfig, EigenConfig, PinballDiscoveryConfig, QConfig
+from covering.config import DQNConfig, PinballDiscoveryConfig, QConfig
 from covering.discovery import (
     option_learner,
     pinball_basis,
 )
-from covering.eigenfunction import train_eigenfunction
 from covering.envs.pinball.env import observation_space
 from covering.envs.pinball.physics import N_ACTIONS
 from covering.learners.aggregated_q import AggregatedQPolicyLearner, CellGreedyPolicy, GridCells
@@ -75,17 +74,12 @@ def main() -> None:
     add_option_arguments(parser, k=10.0)
     parser.add_argument("--variants", nargs="+", default=["default", "ridge-1e-5", "order-4"],
                         choices=[*FITTED_Q, *CELLS, "dqn"])
-    parser.add_argument("--f-inputs", choices=("state", "xy"), default="state",
-                        help="xy: learn this option's f again on the positions (x, y) alone, "
-                             "so the set is a region at any speed (not discovery's f)")
     parser.add_argument("--explain", action="store_true",
                         help="also print where the set lies and what the values say")
     args = parser.parse_args()
     config, eigen, q, discovery, cache = option_setup(args)
     index = args.option - 1
     data, f = option_inputs(args.seed, index, discovery, cache=cache, eigen=eigen, q=q)
-    if args.f_inputs == "xy":
-        f = position_f(data, eigen, seed=args.seed)
     starts = None
     for name in args.variants:
         rng = np.random.default_rng(0)
@@ -107,25 +101,6 @@ def main() -> None:
               f" from the start {trials[1].reached.mean():.0f}", flush=True)
         if args.explain:
             explain(data, option, starts, trials[0].reached, discovery.option_cap)
-
-
-@dataclasses.dataclass(frozen=True)
-class PositionF:
-    """An eigenfunction learned on (x, y), read from full (x, y, xdot, ydot) observations."""
-
-    f: object
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return self.f(np.asarray(obs)[..., :2])
-
-    def flipped(self) -> PositionF:
-        return PositionF(self.f.flipped())
-
-
-def position_f(data, eigen: EigenConfig, seed: int) -> PositionF:
-    """f learned with discovery's settings on the positions of the same transitions."""
-    xy = data._replace(obs=data.obs[:, :2], next_obs=data.next_obs[:, :2])
-    return PositionF(train_eigenfunction(xy, eigen, seed=seed)[0])
 
 
 def explain(data, option, starts: np.ndarray, reached: np.ndarray, cap: int) -> None:

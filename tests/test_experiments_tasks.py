@@ -28,7 +28,7 @@ def test_unknown_and_imported_tasks():
     with pytest.raises(ValueError, match="unknown task 'nope'"):
         get_task("nope")
     with pytest.raises(ValueError, match="is a dict, not a covering.experiments.Task"):
-        get_task("covering.experiments.tasks:TASKS")
+        get_task("covering.experiments.registry:TASKS")
     with pytest.raises(ValueError, match="cannot be imported"):
         get_task("no.such.module:task")
 
@@ -50,3 +50,36 @@ def test_cover_time_task_is_covering_cover_time_per_count(tmp_path):
     rows = (runs["covering"]["dir"] / "metrics.csv").read_text().splitlines()
     assert rows[0] == "options,cover_time_mean,ci_low,ci_high,censored,lambda2"
     assert [r.split(",")[0] for r in rows[1:]] == ["2", "4"]
+
+
+def test_the_experiments_package_imports_in_no_circle():
+    """Every import between covering.experiments modules, at the top or inside a function,
+    points down: the registry at the bottom, domain tasks above it, the runner above those."""
+    import ast
+    from pathlib import Path
+
+    import covering.experiments as package
+
+    folder = Path(package.__file__).parent
+    edges = {}
+    for path in folder.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        edges[path.stem] = {node.module.removeprefix("covering.experiments.")
+                            for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
+                            and (node.module or "").startswith("covering.experiments.")}
+    edges.pop("__init__")
+    assert edges["registry"] == set()
+    order, visiting = [], set()
+
+    def visit(name, path):
+        assert name not in visiting, f"import circle: {' -> '.join([*path, name])}"
+        if name in order:
+            return
+        visiting.add(name)
+        for other in sorted(edges.get(name, ())):
+            visit(other, [*path, name])
+        visiting.discard(name)
+        order.append(name)
+
+    for name in sorted(edges):
+        visit(name, [])

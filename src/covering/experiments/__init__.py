@@ -9,11 +9,11 @@
 The same through the CLI: `covering sweep SPEC --out DIR`, then `covering report DIR`.
 """
 
+from covering.experiments.registry import RunContext, Task, get_task
 from covering.experiments.report import load_results, write_report
 from covering.experiments.runner import run_sweep
 from covering.experiments.spec import Run, SpecError, Sweep, expand, load_sweep
 from covering.experiments.store import StoreError
-from covering.experiments.tasks import RunContext, Task, get_task
 
 __all__ = ["Run", "RunContext", "SpecError", "StoreError", "Sweep", "Task", "expand",
            "get_task", "load_results", "load_sweep", "run_sweep", "write_report"]

@@ -14,7 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
-from covering.experiments.report import describe, groups, load_results, welch, write_report
+from covering.experiments.report import (
+    describe,
+    first_dco_run,
+    groups,
+    load_results,
+    welch,
+    write_report,
+)
 from covering.experiments.runner import run_sweep
 from covering.experiments.spec import load_sweep
 from covering.io import atomic_write_text
@@ -146,15 +153,6 @@ def option_table(root: Path) -> str:
                             f"{np.mean(m['coverage_without_options']):.3f} -> "
                             f"{np.mean(m['coverage_with_first_option']):.3f} | {len(runs)} |")
     return "\n".join(lines) + "\n\n" + "\n".join(near)
-
-
-def first_dco_run(root: Path, label: str = "dco-3") -> Path | None:
-    """The lowest seed's run labelled `label`, else the first run that saved options."""
-    runs = sorted(load_results(root).runs, key=lambda r: r["seed"])
-    labelled = [r for r in runs if label in [str(v) for v in r["labels"].values()]]
-    with_options = [r for r in runs if (r["dir"] / "options").is_dir()]
-    chosen = (labelled or with_options or [None])[0]
-    return None if chosen is None else chosen["dir"]
 
 
 def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",

@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 
 from covering.config import PinballRunConfig
+from covering.experiments.registry import Task, register
 
 
 def figure4_data(config, options, rng: np.random.Generator, directory, length: int = 1000,
@@ -117,8 +118,19 @@ def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
 
 def pinball_figures(root, folder) -> list:
     """Figure 4a-d from the first dco-3 run of a sweep (or the first run that saved options)."""
-    from covering.experiments.experiment import first_dco_run
     from covering.experiments.figures import figure4
+    from covering.experiments.report import first_dco_run
 
     run_dir = first_dco_run(root)
     return [] if run_dir is None else figure4(run_dir, folder)
+
+
+register(Task("pinball", PinballRunConfig, pinball_task,
+              columns=("episode", "episode_return", "steps", "goal"), key="mean_return",
+              metrics=("mean_return", "final_return", "goal_rate", "coverage_without_options",
+                       "coverage_with_first_option",
+                       *(f"option{i}_{k}" for i in (1, 2, 3)
+                         for k in ("picked", "reached_fraction", "reached_fraction_uncut",
+                                   "mean_duration"))),
+              timing=("seconds", "pretraining_seconds"),
+              curves=(("episode", "episode_return"),), figures=pinball_figures))

@@ -163,7 +163,7 @@ def _metric_table(results: Results, section: str, metric: str) -> str:
 
 def _metric_names(results: Results, section: str) -> list[str]:
     """The numeric summary metrics, limited to the task's `metrics` when it declares them."""
-    from covering.experiments.tasks import get_task
+    from covering.experiments.registry import get_task
 
     declared = get_task(results.sweep["task"]).metrics if section == "metrics" else ()
     if declared:
@@ -323,7 +323,7 @@ def write_report(root: str | Path, *, compare: str | None = None, out: str | Pat
                  plots_dir: str | Path | None = None, include_timing: bool = True,
                  smooth: int | None = None) -> tuple[str, Path]:
     """Aggregate DIR into Markdown (DIR/report.md unless `out`) and PNGs (DIR/plots)."""
-    from covering.experiments.tasks import get_task
+    from covering.experiments.registry import get_task
 
     results = load_results(root)
     if not results.runs:
@@ -346,3 +346,12 @@ def write_report(root: str | Path, *, compare: str | None = None, out: str | Pat
                     relative_to=out.parent)
     atomic_write_text(out, text)
     return text, out
+
+
+def first_dco_run(root: Path, label: str = "dco-3") -> Path | None:
+    """The lowest seed's run labelled `label`, else the first run that saved options."""
+    runs = sorted(load_results(root).runs, key=lambda r: r["seed"])
+    labelled = [r for r in runs if label in [str(v) for v in r["labels"].values()]]
+    with_options = [r for r in runs if (r["dir"] / "options").is_dir()]
+    chosen = (labelled or with_options or [None])[0]
+    return None if chosen is None else chosen["dir"]

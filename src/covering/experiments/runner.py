@@ -19,9 +19,9 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from covering.experiments.registry import get_task
 from covering.experiments.spec import Run, Sweep, expand, sweep_to_dict
 from covering.experiments.store import THREAD_ENV, ResultsStore, execute_run
-from covering.experiments.tasks import get_task
 
 BACKENDS = ("local", "ray", "serial")
 

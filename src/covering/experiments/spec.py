@@ -3,7 +3,7 @@
 A spec is written in Python (a file that defines `SWEEP = Sweep(...)`) or in TOML:
 
     name = "eigen-benchmark"
-    task = "eigen"                       # a registered task (covering.experiments.tasks)
+    task = "eigen"                       # a registered task (covering.experiments.registry)
     seeds = [0, 1, 2, 3, 4]
     [base]                               # fields of the task's config; nested tables nest
     sample = { transitions = 50000 }
@@ -35,7 +35,7 @@ from importlib import resources
 from pathlib import Path
 
 from covering.config import ConfigError, from_dict, merge_fields, to_dict, with_values
-from covering.experiments.tasks import get_task
+from covering.experiments.registry import get_task
 
 
 class SpecError(ValueError):

@@ -30,7 +30,7 @@ from pathlib import Path
 
 from covering import __version__
 from covering.config import from_dict
-from covering.experiments.tasks import RunContext, get_task
+from covering.experiments.registry import RunContext, get_task
 from covering.io import CheckpointError, atomic_write_json, atomic_write_text, read_json
 
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
