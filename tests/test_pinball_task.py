@@ -9,8 +9,8 @@ import pytest
 from covering.cli import main
 from covering.experiments import Sweep, load_results, run_sweep
 from covering.experiments.experiment import agent_table
-from covering.experiments.report import first_dco_run
 from covering.experiments.figures import figure4
+from covering.experiments.report import first_dco_run
 from covering.saved_options import load_options
 
 TINY = {"episodes": 3, "max_steps": 200,
