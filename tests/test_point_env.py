@@ -285,3 +285,25 @@ def test_actions_outside_the_space_are_refused(action, match):
     env.reset(seed=0)
     with pytest.raises(ValueError, match=match):
         env.step(action)
+
+
+def test_clearance_and_uniform_free_points_by_hand():
+    maze = LAYOUTS["maze"]
+    # the start cell (1, 1) spans [-2, 2]^2; the wall cell (0, 1) spans y in [-6, -2]
+    np.testing.assert_allclose(maze.clearance(np.array([[0.0, 0.0], [0.0, -1.5], [4.0, 0.0]])),
+                               [2.0, 0.5, 2.0])
+    points = maze.sample_free(np.random.default_rng(0), 500, margin=0.5)
+    assert points.shape == (500, 2) and (maze.clearance(points) >= 0.5).all()
+    cells = {tuple(c) for c in maze.cell_of(points)}
+    assert cells == set(maze.cells("0r"))   # every free cell gets starts
+
+
+def test_reset_at_a_given_start():
+    env = PointEnv("push", observe_block=True)
+    obs, info = env.reset(seed=0, options={"xy": (-4.0, 4.0)})
+    np.testing.assert_array_equal(obs[:2], [-4.0, 4.0])
+    np.testing.assert_array_equal(info["xy"], [-4.0, 4.0])
+    for bad, match in [((0.0, 4.0), "is not free"), ((0.0, -1.8), "is not free"),
+                       ((np.nan, 0.0), "2 finite numbers"), ((1.0,), "2 finite numbers")]:
+        with pytest.raises(ValueError, match=match):
+            env.reset(seed=0, options={"xy": bad})

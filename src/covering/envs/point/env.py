@@ -12,7 +12,8 @@
   (terminated); otherwise -(distance to the goal) / (the largest distance in the maze). HIRO
   never ends an episode; here the goal does, so a return counts one arrival. Time limits are
   the registration's (2000 steps, the paper's offline episodes) or the experiment's.
-- Start: the origin, with a heading drawn uniformly from [-pi, pi) (the paper).
+- Start: the origin, with a heading drawn uniformly from [-pi, pi) (the paper);
+  `reset(options={"xy": (x, y)})` starts elsewhere in free space (uniform-start sampling).
 - info: `xy`, `fell` (PointFall: the robot is below the platforms, in the chasm, and can never
   leave it) and `goal_reached`.
 """
@@ -27,7 +28,7 @@ import numpy as np
 from gymnasium import spaces
 
 from covering.envs.point.layouts import GOAL_RADIUS, LAYOUTS
-from covering.envs.point.model import FRAME_SKIP, model_xml
+from covering.envs.point.model import FRAME_SKIP, ROBOT_RADIUS, model_xml
 
 GOAL_REWARD = 8000.0
 MOVE_SCALE = 0.2
@@ -107,6 +108,9 @@ class PointEnv(gym.Env):
         super().reset(seed=seed)
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self._heading] = self.np_random.uniform(-math.pi, math.pi)
+        if options and "xy" in options:   # a start other than the layout's (uniform starts)
+            x, y = self._checked_start(options["xy"])
+            self.data.qpos[self._qpos_index[0]], self.data.qpos[self._qpos_index[1]] = x, y
         mujoco.mj_forward(self.model, self.data)
         self._t = 0
         return self._obs(), self._info(False)
@@ -126,6 +130,16 @@ class PointEnv(gym.Env):
         reward = GOAL_REWARD if reached else -distance / self._scale
         info = {"xy": np.array((x, y)), "fell": fell, "goal_reached": reached}
         return self._obs(), reward, reached, False, info
+
+    def _checked_start(self, xy) -> tuple[float, float]:
+        xy = np.asarray(xy, dtype=np.float64)
+        if xy.shape != (2,) or not np.isfinite(xy).all():
+            raise ValueError(f"reset option xy must be 2 finite numbers, got {xy.tolist()}")
+        if self.layout.clearance(xy)[0] < ROBOT_RADIUS:
+            raise ValueError(f"start {xy.tolist()} is not free: the robot (radius "
+                             f"{ROBOT_RADIUS}) would overlap a wall, the chasm or the block; "
+                             "pick a point in a free cell")
+        return float(xy[0]), float(xy[1])
 
     def _checked(self, action) -> tuple[float, float]:
         """(move, turn) from an action, refused in one line when it is outside the space."""

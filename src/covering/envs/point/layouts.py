@@ -92,6 +92,26 @@ class Layout:
                             for dx in (-half, half) for dy in (-half, half)])
         return float(np.linalg.norm(corners - np.asarray(self.goal), axis=1).max())
 
+    def clearance(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) distance from each world point `xy` (N, 2) to the nearest cell the robot
+        cannot stand in: a wall, a chasm, the block's cell, or outside the layout."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        half = self.cell_size / 2
+        blocked = np.array([self.centre(i, j) for i, j in self.cells("1CB")])
+        gaps = np.maximum(np.abs(xy[:, None, :] - blocked[None]) - half, 0.0)
+        return np.linalg.norm(gaps, axis=2).min(axis=1)
+
+    def sample_free(self, rng: np.random.Generator, n: int, margin: float) -> np.ndarray:
+        """(n, 2) points drawn uniformly over the free cells, each at least `margin` from
+        every cell the robot cannot stand in (rejection sampling)."""
+        cells = np.array([self.centre(i, j) for i, j in self.cells("0r")])
+        points = np.empty((0, 2))
+        while len(points) < n:
+            draw = cells[rng.integers(len(cells), size=2 * n)] + rng.uniform(
+                -self.cell_size / 2, self.cell_size / 2, size=(2 * n, 2))
+            points = np.concatenate([points, draw[self.clearance(draw) >= margin]])
+        return points[:n]
+
     def cell_of(self, xy: np.ndarray) -> np.ndarray:
         """(N, 2) integer (i, j) of the cells holding world points `xy` (N, 2)."""
         i_r, j_r = self.start_cell

@@ -1,0 +1,91 @@
+"""The point tasks' data and ground truth: transitions sampled by a uniform random policy, and
+the Fiedler vector of the maze's free space to check a learned f against.
+
+- `sample_point`: episodes of uniformly random primitive actions (the paper: 200 episodes of
+  2000 steps per option), from the layout's start or from starts drawn uniformly over free
+  space (for checking f over the whole maze).
+- `free_space_grid`: the layout's free cells, each cut into `per_cell` x `per_cell` squares, as
+  a `GridMap`; its random walk is a discretised Brownian motion reflected by the walls, the
+  continuous limit of the robot's random walk, so its Fiedler vector is the f to expect.
+- `cell_means`: a function of observations averaged over the states that fall in each square
+  (over heading, velocity and time), the learned f put on that grid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from covering.envs.gridmap import GridMap, parse_map
+from covering.envs.point.env import PointEnv
+from covering.envs.point.layouts import Layout
+from covering.envs.point.model import ROBOT_RADIUS
+from covering.types import Transitions
+
+
+def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator, *,
+                 starts: str = "fixed", observe_block: bool = False,
+                 progress: bool = False) -> Transitions:
+    """`episodes` episodes of `steps` uniformly random actions in `task`; an episode that
+    reaches the goal ends there. Actions are (N, 2) floats."""
+    if episodes < 1 or steps < 1:
+        raise ValueError(f"episodes and steps must be positive, got {episodes} and {steps}")
+    if starts not in ("fixed", "uniform"):
+        raise ValueError(f"starts must be fixed or uniform, got {starts!r}")
+    env = PointEnv(task, observe_block=observe_block)
+    low, high = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
+    obs, actions, next_obs, continues = [], [], [], []
+    for _ in tqdm(range(episodes), desc=f"sample Point{task.capitalize()}", unit="episode",
+                  disable=not progress):
+        options = None
+        if starts == "uniform":
+            options = {"xy": env.layout.sample_free(rng, 1, margin=ROBOT_RADIUS + 0.05)[0]}
+        current, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
+        episode_actions = rng.uniform(low, high, size=(steps, 2))
+        for t, action in enumerate(episode_actions):
+            nxt, _, terminated, _, _ = env.step(action)
+            obs.append(current)
+            actions.append(action)
+            next_obs.append(nxt)
+            continues.append(not terminated and t < steps - 1)
+            current = nxt
+            if terminated:
+                break
+    return Transitions(np.array(obs), np.array(actions), np.array(next_obs),
+                       np.array(continues, dtype=bool))
+
+
+def free_space_grid(layout: Layout, per_cell: int = 4) -> GridMap:
+    """The layout's free cells (where the robot can stand: not wall, chasm or block) cut into
+    `per_cell` x `per_cell` squares. Map row r is world y from the bottom up (row 0 = layout
+    row 0), column c world x."""
+    rows = []
+    for row in layout.rows:
+        line = "".join((" " if c in "0r" else "X") * per_cell for c in row)
+        rows.extend([line] * per_cell)
+    return parse_map("\n".join(rows), name=f"point-{layout.name}-{per_cell}",
+                     on_disconnected="warn")
+
+
+def square_of(layout: Layout, grid: GridMap, xy: np.ndarray, per_cell: int) -> np.ndarray:
+    """(N,) the free-square index of each world point (-1 where it is not in a free square)."""
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    x0, y0 = layout.centre(0, 0)
+    size = layout.cell_size / per_cell
+    col = np.floor((xy[:, 0] - (x0 - layout.cell_size / 2)) / size).astype(np.int64)
+    row = np.floor((xy[:, 1] - (y0 - layout.cell_size / 2)) / size).astype(np.int64)
+    inside = (row >= 0) & (row < grid.height) & (col >= 0) & (col < grid.width)
+    index = np.full(len(xy), -1, dtype=np.int64)
+    index[inside] = grid.index_grid[row[inside], col[inside]]
+    return index
+
+
+def cell_means(values: np.ndarray, squares: np.ndarray, n_squares: int) -> tuple[np.ndarray,
+                                                                                   np.ndarray]:
+    """The mean of `values` over the states in each square, and how many states each holds
+    (a square no state fell in has mean NaN)."""
+    valid = squares >= 0
+    counts = np.bincount(squares[valid], minlength=n_squares)
+    sums = np.bincount(squares[valid], weights=np.asarray(values)[valid], minlength=n_squares)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, sums / counts, np.nan), counts
