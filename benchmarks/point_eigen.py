@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"{name:<16}{cosine:>32.3f}{stats['seconds']:>10.0f}")
     print("\n".join(lines))
     if args.out:
-        from common import write_results   # benchmarks/ is on sys.path when run as a script
+        from common import write_results  # benchmarks/ is on sys.path when run as a script
 
         write_results(args.out, results=results, table="\n".join(lines),
                       meta={"episodes": args.episodes, "steps": args.steps,

@@ -56,15 +56,18 @@ def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator,
 
 
 def free_space_grid(layout: Layout, per_cell: int = 4) -> GridMap:
-    """The layout's free cells (where the robot can stand: not wall, chasm or block) cut into
-    `per_cell` x `per_cell` squares. Map row r is world y from the bottom up (row 0 = layout
-    row 0), column c world x."""
+    """The layout's free cells (all but walls; the block's cell too, as the block can be
+    pushed out of it) cut into `per_cell` x `per_cell` squares. Map row r is world y from the
+    bottom up (row 0 = layout row 0), column c world x. A chasm cuts the free space in two,
+    so PointFall has no such ground truth: refused."""
+    if "C" in "".join(layout.rows):
+        raise ValueError(f"Point{layout.name.capitalize()}'s chasm cuts its free space in "
+                         "two: there is no one random walk to take a Fiedler vector of")
     rows = []
     for row in layout.rows:
-        line = "".join((" " if c in "0r" else "X") * per_cell for c in row)
+        line = "".join((" " if c in "0rB" else "X") * per_cell for c in row)
         rows.extend([line] * per_cell)
-    return parse_map("\n".join(rows), name=f"point-{layout.name}-{per_cell}",
-                     on_disconnected="warn")
+    return parse_map("\n".join(rows), name=f"point-{layout.name}-{per_cell}")
 
 
 def square_of(layout: Layout, grid: GridMap, xy: np.ndarray, per_cell: int) -> np.ndarray:

@@ -1,0 +1,65 @@
+"""The point tasks' data and ground truth: random-action sampling, the free space as a grid of
+squares (its Fiedler vector runs along PointMaze's U), and per-square means by hand."""
+
+import numpy as np
+import pytest
+
+from covering.envs.point.layouts import LAYOUTS
+from covering.point_discovery import cell_means, free_space_grid, sample_point, square_of
+from covering.spectral import fiedler_of_map
+
+# PointMaze's free cells along the U, from the start to the goal
+U = [(1, 1), (1, 2), (1, 3), (2, 3), (3, 3), (3, 2), (3, 1)]
+
+
+def test_the_maze_free_space_is_the_u_and_its_fiedler_vector_runs_along_it():
+    maze = LAYOUTS["maze"]
+    grid = free_space_grid(maze, per_cell=1)
+    assert grid.n_states == 7
+    assert sorted(map(tuple, grid.cells)) == sorted(U)
+    v = fiedler_of_map(grid).vector
+    along = np.array([v[grid.index_of(*cell)] for cell in U])
+    steps = np.diff(along * np.sign(along[-1] - along[0]))
+    assert (steps > 0).all()                          # monotone from one end to the other
+    np.testing.assert_allclose(along, -along[::-1], atol=1e-9)   # odd about the middle cell
+    assert free_space_grid(maze, per_cell=4).n_states == 7 * 16
+
+
+def test_free_space_holds_the_block_cell_and_refuses_a_chasm():
+    push = free_space_grid(LAYOUTS["push"], per_cell=1)
+    # Push: 11111 / 10r11 / 10B01 / 11011 / 11111
+    assert sorted(map(tuple, push.cells)) == [(1, 1), (1, 2), (2, 1), (2, 2), (2, 3), (3, 2)]
+    with pytest.raises(ValueError, match="chasm cuts its free space"):
+        free_space_grid(LAYOUTS["fall"])
+
+
+def test_square_of_and_cell_means_by_hand():
+    maze = LAYOUTS["maze"]
+    grid = free_space_grid(maze, per_cell=2)   # squares of 2; cell (1, 1) spans [-2, 2]^2
+    xy = np.array([[-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [-0.5, 1.5], [0.0, 4.0], [8.0, 8.0]])
+    squares = square_of(maze, grid, xy, per_cell=2)
+    assert squares[0] == grid.index_of(2, 2) and squares[1] == grid.index_of(2, 3)
+    assert squares[2] == squares[3] == grid.index_of(3, 2)
+    assert squares[4] == -1                      # (0, 4) lies in the wall cell (2, 1)
+    assert squares[5] == grid.index_of(7, 7)
+    means, counts = cell_means(np.array([1.0, 2.0, 3.0, 5.0, 7.0, 9.0]), squares, grid.n_states)
+    assert means[squares[2]] == 4.0 and counts[squares[2]] == 2
+    assert means[squares[0]] == 1.0 and counts.sum() == 5
+    assert np.isnan(means[grid.index_of(2, 6)])   # no state fell there
+
+
+def test_sample_point_shapes_segments_and_determinism():
+    data = sample_point("push", 3, 50, np.random.default_rng(0), observe_block=True)
+    assert data.obs.shape == (150, 10) and data.action.shape == (150, 2)
+    assert np.abs(data.action[:, 0]).max() <= 1 and np.abs(data.action[:, 1]).max() <= 0.25
+    np.testing.assert_array_equal(data.obs[1:50], data.next_obs[:49])   # one episode
+    assert data.continues.sum() == 3 * 49 and not data.continues[[49, 99, 149]].any()
+    again = sample_point("push", 3, 50, np.random.default_rng(0), observe_block=True)
+    np.testing.assert_array_equal(data.obs, again.obs)
+    uniform = sample_point("maze", 4, 10, np.random.default_rng(1), starts="uniform")
+    starts = uniform.obs[::10, :2]
+    assert len({tuple(s) for s in starts}) == 4 and not np.allclose(starts, 0)
+    with pytest.raises(ValueError, match="starts must be fixed or uniform"):
+        sample_point("maze", 1, 1, np.random.default_rng(0), starts="random")
+    with pytest.raises(ValueError, match="must be positive"):
+        sample_point("maze", 0, 1, np.random.default_rng(0))
