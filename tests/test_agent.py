@@ -7,7 +7,7 @@ import pytest
 from gymnasium import spaces
 from gymnasium.wrappers import TimeLimit
 
-from covering.agent import HierarchicalAgent, run_episode, run_option
+from covering.agent import FourierHighLevel, HierarchicalAgent, run_episode, run_option
 from covering.config import QConfig
 from covering.features import FourierBasis
 from covering.options import Option
@@ -41,8 +41,8 @@ def go_right_until(limit: float) -> Option:
 
 def agent_that_picks_the_option(option: Option) -> HierarchicalAgent:
     basis = FourierBasis([0.0], [5.0], order=0)   # one constant feature: Q(s, a) = w_a
-    agent = HierarchicalAgent(basis, 2, (option,), QConfig(epsilon=0.0, gamma=GAMMA))
-    agent.q.weights[:] = [[0.0], [0.0], [1.0]]
+    agent = HierarchicalAgent.fourier(basis, 2, (option,), QConfig(epsilon=0.0, gamma=GAMMA))
+    agent.high.q.weights[:] = [[0.0], [0.0], [1.0]]
     return agent
 
 
@@ -64,7 +64,7 @@ def test_truncation_keeps_the_bootstrap():
     # the option ran 2 steps (R = -1 - gamma), cut by the time limit in x = 2, where the
     # option is still available: target = R + gamma^2 max(0, 0, 1)
     target = -1 - GAMMA + GAMMA**2 * 1.0
-    assert agent.q.weights[2, 0] == pytest.approx(1.0 + 0.1 * (target - 1.0))
+    assert agent.high.q.weights[2, 0] == pytest.approx(1.0 + 0.1 * (target - 1.0))
     assert agent.records[0].picked == 1 and agent.records[0].reached == 0
 
 
@@ -74,7 +74,7 @@ def test_the_goal_does_not_bootstrap():
     result = run_episode(env, agent, np.random.default_rng(0))
     assert result.terminated and result.steps == 5 and result.episode_return == 6.0
     target = -(1 + GAMMA + GAMMA**2 + GAMMA**3) + GAMMA**4 * 10.0
-    assert agent.q.weights[2, 0] == pytest.approx(1.0 + 0.1 * (target - 1.0))
+    assert agent.high.q.weights[2, 0] == pytest.approx(1.0 + 0.1 * (target - 1.0))
 
 
 def test_options_are_available_only_in_their_initiation_set():
@@ -123,3 +123,46 @@ def test_a_capped_option_stops_at_its_cap():
     assert tau == 7 and not reached and not terminated and not truncated and total == -7.0
     np.testing.assert_array_equal(never.stops(np.zeros((3, 1)), np.array([1, 7, 9])),
                                   [False, True, True])
+
+
+def test_a_double_dqn_high_level_learns_the_corridor():
+    """The same loop with the point tasks' high level: a double DQN over a replay of SMDP
+    transitions learns to walk right, where every step costs 1 and x = 5 pays 10."""
+    from covering.config import DQNConfig
+    from covering.learners.dqn import DQNHighLevel
+
+    config = DQNConfig(hidden=(32,), batch_norm=False, lr=3e-3, batch_size=16, tau=0.05,
+                       gamma=0.9, epsilon=0.2)
+    high = DQNHighLevel(np.zeros(1), np.full(1, 5.0), 2, config, seed=0, capacity=500)
+    agent = HierarchicalAgent(high, primitives=[0, 1])
+    env = TimeLimit(Corridor(), max_episode_steps=30)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        run_episode(env, agent, rng)
+    assert high.size == min(500, high.dqn.updates + config.batch_size - 1)
+    values = high.dqn.values(np.arange(5.0)[:, None])
+    assert (values.argmax(axis=1) == 1).all()            # right, from every x
+    greedy = run_episode(env, agent, rng, learn=False)   # epsilon still explores a little
+    assert greedy.terminated and greedy.steps <= 8
+
+
+def test_the_agent_sends_its_primitives_and_option_actions_as_they_are():
+    """Primitives are whatever the env takes (vectors here); an option's vector action goes
+    through run_option unchanged."""
+    sent = []
+
+    class Recorder(Corridor):
+        def step(self, action):
+            sent.append(np.array(action, dtype=float))
+            return super().step(1 if np.asarray(action).sum() > 0 else 0)
+
+    option = Option(initiation=lambda obs: obs[:, 0] < 2, termination=lambda obs: obs[:, 0] >= 2,
+                    policy=lambda obs: np.tile([0.5, 0.25], (len(obs), 1)), threshold=2.0)
+    basis = FourierBasis([0.0], [5.0], order=0)
+    agent = HierarchicalAgent(FourierHighLevel(basis, 3, QConfig(epsilon=0.0, gamma=GAMMA)),
+                              primitives=[np.array([-1.0, 0.0]), np.array([1.0, 0.0])],
+                              options=(option,))
+    agent.high.q.weights[:] = [[0.0], [0.0], [1.0]]   # the option first, then right
+    run_episode(TimeLimit(Recorder(), max_episode_steps=3), agent, np.random.default_rng(0))
+    np.testing.assert_array_equal(sent[0], [0.5, 0.25])
+    np.testing.assert_array_equal(sent[1], [0.5, 0.25])

@@ -8,11 +8,18 @@ agent then makes one SMDP update with the option's discounted return R and durat
 - Reaching an option's termination set ends the option, not the episode.
 - Reaching the goal ends the episode: the target does not bootstrap.
 - A time limit truncates the episode: the target still bootstraps from s'.
+
+The high level is a parameter (`HighLevel`): Fourier-basis Q-learning (`FourierHighLevel`,
+Pinball, the paper's) or a double DQN over a replay of SMDP transitions (`DQNHighLevel`, the
+point tasks). The primitive actions are a list of what the environment takes (Pinball's
+action ids, or fixed continuous actions for the point robot), and option policies return
+such actions too, so one loop serves both.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -48,17 +55,58 @@ class EpisodeResult:
     decisions: int            # high-level choices, primitives and options
 
 
-class HierarchicalAgent:
-    """Holds the high-level Q function and the options; the loop is `run_episode`."""
+class HighLevel(Protocol):
+    """What the agent's loop needs of a high-level learner over primitives plus options."""
 
-    def __init__(self, basis: FourierBasis, n_primitives: int, options: tuple[Option, ...] = (),
-                 config: QConfig = QConfig()):
-        self.basis = basis
-        self.n_primitives = n_primitives
+    gamma: float
+
+    def features(self, obs: np.ndarray):
+        """What `act` and `learn` take for an observation (computed once per state)."""
+        ...
+
+    def act(self, features, available: np.ndarray, rng: np.random.Generator) -> int:
+        """An epsilon-greedy choice among the available actions."""
+        ...
+
+    def learn(self, features, choice: int, discounted: float, discount: float, next_features,
+              next_available: np.ndarray) -> None:
+        """One SMDP transition: R, then `discount` (gamma^tau, 0 at the goal) to s'."""
+        ...
+
+
+class FourierHighLevel:
+    """Linear SMDP Q-learning over a Fourier basis (the paper's Pinball high level)."""
+
+    def __init__(self, basis: FourierBasis, n_actions: int, config: QConfig = QConfig()):
+        self.basis, self.gamma = basis, config.gamma
+        self.q = LinearQ(basis, n_actions, config)
+
+    def features(self, obs: np.ndarray) -> np.ndarray:
+        return self.basis(obs)
+
+    def act(self, features, available, rng) -> int:
+        return self.q.act(features, available, rng)
+
+    def learn(self, features, choice, discounted, discount, next_features, next_available):
+        self.q.update(features, choice, discounted, discount, next_features, next_available)
+
+
+class HierarchicalAgent:
+    """The high level, the primitive actions and the options; the loop is `run_episode`."""
+
+    def __init__(self, high: HighLevel, primitives, options: tuple[Option, ...] = ()):
+        self.high = high
+        self.primitives = list(primitives)
+        self.n_primitives = len(self.primitives)
         self.options = tuple(options)
-        self.config = config
-        self.q = LinearQ(basis, n_primitives + len(self.options), config)
         self.records = [OptionRecord() for _ in self.options]
+
+    @classmethod
+    def fourier(cls, basis: FourierBasis, n_primitives: int, options: tuple[Option, ...] = (),
+                config: QConfig = QConfig()) -> HierarchicalAgent:
+        """Fourier Q-learning over primitive actions 0 .. n_primitives - 1 plus `options`."""
+        return cls(FourierHighLevel(basis, n_primitives + len(options), config),
+                   range(n_primitives), options)
 
     def available(self, obs: np.ndarray) -> np.ndarray:
         """Primitives always; an option where its initiation set holds obs."""
@@ -80,8 +128,9 @@ def run_option(env, option: Option, obs: np.ndarray, gamma: float):
     discounted, total, tau = 0.0, 0.0, 0
     cap = option.max_steps or np.inf
     while True:
-        action = int(option.policy(obs[None])[0])
-        obs, reward, terminated, truncated, _ = env.step(action)
+        action = option.policy(obs[None])[0]
+        obs, reward, terminated, truncated, _ = env.step(
+            action.item() if np.ndim(action) == 0 else action)   # an id, or a vector
         discounted += gamma**tau * reward
         total += reward
         tau += 1
@@ -92,16 +141,17 @@ def run_option(env, option: Option, obs: np.ndarray, gamma: float):
 
 def run_episode(env, agent: HierarchicalAgent, rng: np.random.Generator, *,
                 learn: bool = True, seed: int | None = None) -> EpisodeResult:
-    """One episode of epsilon-greedy SMDP Q-learning (no learning if `learn` is False)."""
-    gamma = agent.config.gamma
+    """One episode of epsilon-greedy SMDP learning (no learning if `learn` is False)."""
+    high = agent.high
+    gamma = high.gamma
     obs, _ = env.reset(seed=seed)
-    phi, available = agent.basis(obs), agent.available(obs)
+    features, available = high.features(obs), agent.available(obs)
     episode_return, steps, decisions = 0.0, 0, 0
     while True:
-        choice = agent.q.act(phi, available, rng)
+        choice = high.act(features, available, rng)
         decisions += 1
         if choice < agent.n_primitives:
-            next_obs, reward, terminated, truncated, _ = env.step(choice)
+            next_obs, reward, terminated, truncated, _ = env.step(agent.primitives[choice])
             discounted, tau = reward, 1
             episode_return += reward
         else:
@@ -114,10 +164,10 @@ def run_episode(env, agent: HierarchicalAgent, rng: np.random.Generator, *,
             record.steps += tau
             episode_return += total
         steps += tau
-        next_phi, next_available = agent.basis(next_obs), agent.available(next_obs)
+        next_features, next_available = high.features(next_obs), agent.available(next_obs)
         if learn:
             discount = 0.0 if terminated else gamma**tau
-            agent.q.update(phi, choice, discounted, discount, next_phi, next_available)
+            high.learn(features, choice, discounted, discount, next_features, next_available)
         if terminated or truncated:
             return EpisodeResult(episode_return, steps, bool(terminated), decisions)
-        obs, phi, available = next_obs, next_phi, next_available
+        obs, features, available = next_obs, next_features, next_available

@@ -86,7 +86,7 @@ def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
             summary.update(figure4_data(pinball, options, np.random.default_rng([seed, 13]),
                                         ctx.directory))
         summary["thresholds"] = [o.threshold for o in options]
-    agent = HierarchicalAgent(basis, N_ACTIONS, options, config.q)
+    agent = HierarchicalAgent.fourier(basis, N_ACTIONS, options, config.q)
     if config.method == "base-pretrained":
         pretraining = config.options * config.discovery.trajectories
         for _ in range(pretraining):

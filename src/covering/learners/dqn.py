@@ -204,3 +204,51 @@ class DQNPolicyLearner:
         tail = losses[-max(1, len(losses) // 10):]
         return NetworkGreedyPolicy(dqn, info={"updates": dqn.updates,
                                               "final_loss": float(np.mean(tail))})
+
+
+class DQNHighLevel:
+    """A double DQN over SMDP transitions kept in a replay: the high level of the point tasks
+    (the paper's Appendix A.2), a `covering.agent.HighLevel`. Every `learn` stores
+    (s, choice, R, gamma^tau or 0 at the goal, s', the actions available in s') and, once the
+    replay holds a minibatch, makes one update on a uniform draw from it (the oldest
+    transitions are overwritten past `capacity`). The minibatches come from a generator seeded
+    with `seed`, the network's initial weights too."""
+
+    def __init__(self, obs_low: np.ndarray, obs_high: np.ndarray, n_actions: int,
+                 config: DQNConfig = DQNConfig(), *, seed: int, capacity: int = 200_000):
+        if capacity < config.batch_size:
+            raise ValueError(f"capacity {capacity} is smaller than a minibatch "
+                             f"({config.batch_size})")
+        self.generator = torch.Generator().manual_seed(seed)
+        obs_dim = len(obs_low)
+        self.dqn = DoubleDQN(obs_dim, n_actions, config, obs_low=obs_low, obs_high=obs_high,
+                             generator=self.generator)
+        self.gamma = config.gamma
+        self.capacity, self.size, self._next = capacity, 0, 0
+        self._obs = torch.zeros(capacity, obs_dim)
+        self._next_obs = torch.zeros(capacity, obs_dim)
+        self._action = torch.zeros(capacity, dtype=torch.int64)
+        self._reward = torch.zeros(capacity)
+        self._discount = torch.zeros(capacity)
+        self._next_available = torch.zeros(capacity, n_actions, dtype=torch.bool)
+
+    def features(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(obs, dtype=np.float32)
+
+    def act(self, features, available, rng) -> int:
+        return self.dqn.act(features, available, rng)
+
+    def learn(self, features, choice, discounted, discount, next_features, next_available):
+        i = self._next
+        self._obs[i] = torch.as_tensor(features)
+        self._next_obs[i] = torch.as_tensor(next_features)
+        self._action[i], self._reward[i], self._discount[i] = choice, discounted, discount
+        self._next_available[i] = torch.as_tensor(next_available)
+        self._next = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+        if self.size >= self.dqn.config.batch_size:
+            batch = torch.randint(self.size, (self.dqn.config.batch_size,),
+                                  generator=self.generator)
+            self.dqn.update(self._obs[batch], self._action[batch], self._reward[batch],
+                            self._discount[batch], self._next_obs[batch],
+                            self._next_available[batch])
