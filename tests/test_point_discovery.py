@@ -5,7 +5,13 @@ import numpy as np
 import pytest
 
 from covering.envs.point.layouts import LAYOUTS
-from covering.point_discovery import cell_means, free_space_grid, sample_point, square_of
+from covering.point_discovery import (
+    cell_means,
+    free_space_grid,
+    point_reach_trials,
+    sample_point,
+    square_of,
+)
 from covering.spectral import fiedler_of_map
 
 # PointMaze's free cells along the U, from the start to the goal
@@ -63,3 +69,23 @@ def test_sample_point_shapes_segments_and_determinism():
         sample_point("maze", 1, 1, np.random.default_rng(0), starts="random")
     with pytest.raises(ValueError, match="must be positive"):
         sample_point("maze", 0, 1, np.random.default_rng(0))
+
+
+def test_reach_trials_of_an_option_that_drives_east():
+    """An option that drives along +x (the start faces a random way: turn first) and ends
+    past x = 3: reached every time, in a few dozen steps; a cap of 2 steps reaches nothing."""
+    from covering.options import Option
+
+    def east(obs):
+        turn = np.clip(-obs[:, 2], -0.25, 0.25)
+        return np.stack([np.where(np.abs(obs[:, 2]) < 0.3, 1.0, 0.0), turn], axis=1)
+
+    option = Option(initiation=lambda obs: obs[:, 0] <= 3, termination=lambda obs: obs[:, 0] > 3,
+                    policy=east, threshold=3.0, max_steps=200)
+    trials = point_reach_trials("maze", option, np.random.default_rng(0), tries=5, epsilon=0.0)
+    assert trials.reached.all() and (trials.steps < 60).all()
+    final = trials.positions[np.arange(5), trials.steps]
+    assert (final[:, 0] > 3).all()
+    capped = point_reach_trials("maze", option, np.random.default_rng(0), tries=5, epsilon=0.0,
+                                max_steps=2)
+    assert not capped.reached.any() and (capped.steps == 2).all()

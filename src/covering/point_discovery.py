@@ -92,3 +92,37 @@ def cell_means(values: np.ndarray, squares: np.ndarray, n_squares: int) -> tuple
     sums = np.bincount(squares[valid], weights=np.asarray(values)[valid], minlength=n_squares)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(counts > 0, sums / counts, np.nan), counts
+
+
+def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: int = 20,
+                       epsilon: float = 0.05, max_steps: int | None = None,
+                       observe_block: bool = False):
+    """Run `option` `tries` times from the task's start (a random heading each time), each
+    step a uniformly random action with probability `epsilon`, until its termination set, the
+    goal or `max_steps` (default: the option's cap, else 1000). Returns
+    `option_diagnostics.ReachTrials` (reached, steps, (x, y) positions with NaN padding)."""
+    from covering.option_diagnostics import ReachTrials
+
+    if tries < 1 or not 0 <= epsilon <= 1:
+        raise ValueError(f"need tries >= 1 and epsilon in [0, 1], got {tries}, {epsilon}")
+    limit = int(max_steps or option.max_steps or 1000)
+    env = PointEnv(task, observe_block=observe_block)
+    low, high = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
+    reached = np.zeros(tries, dtype=bool)
+    steps = np.zeros(tries, dtype=np.int64)
+    positions = np.full((tries, limit + 1, 2), np.nan)
+    for i in range(tries):
+        obs, _ = env.reset(seed=int(rng.integers(2**31)))
+        positions[i, 0] = obs[:2]
+        reached[i] = bool(option.termination(obs[None])[0])
+        while not reached[i] and steps[i] < limit:
+            action = option.policy(obs[None])[0]
+            if rng.random() < epsilon:
+                action = rng.uniform(low, high)
+            obs, _, terminated, _, _ = env.step(np.clip(action, low, high))
+            steps[i] += 1
+            positions[i, steps[i]] = obs[:2]
+            reached[i] = bool(option.termination(obs[None])[0])
+            if terminated:
+                break
+    return ReachTrials(reached, steps, positions)
