@@ -89,3 +89,21 @@ def test_reach_trials_of_an_option_that_drives_east():
     capped = point_reach_trials("maze", option, np.random.default_rng(0), tries=5, epsilon=0.0,
                                 max_steps=2)
     assert not capped.reached.any() and (capped.steps == 2).all()
+
+
+def test_sampling_with_an_option_runs_it_to_its_set():
+    """With an option that drives east until x > 6 available west of x = 6, the behaviour
+    runs it there: the data reach further east than the primitives alone do."""
+    from covering.options import Option
+
+    def east(obs):
+        return np.stack([np.where(np.abs(obs[:, 2]) < 0.3, 1.0, 0.0),
+                         np.clip(-obs[:, 2], -0.25, 0.25)], axis=1)
+
+    option = Option(initiation=lambda obs: obs[:, 0] <= 6, termination=lambda obs: obs[:, 0] > 6,
+                    policy=east, threshold=6.0, max_steps=100)
+    alone = sample_point("maze", 4, 300, np.random.default_rng(0))
+    with_option = sample_point("maze", 4, 300, np.random.default_rng(0), options=(option,))
+    assert with_option.obs[:, 0].max() > 6 > alone.obs[:, 0].max()
+    assert with_option.action.shape == (1200, 2)
+    assert np.abs(with_option.action[:, 1]).max() <= 0.25

@@ -24,10 +24,13 @@ from covering.types import Transitions
 
 
 def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator, *,
-                 starts: str = "fixed", observe_block: bool = False,
+                 options: tuple = (), starts: str = "fixed", observe_block: bool = False,
                  progress: bool = False) -> Transitions:
-    """`episodes` episodes of `steps` uniformly random actions in `task`; an episode that
-    reaches the goal ends there. Actions are (N, 2) floats."""
+    """`episodes` episodes of `steps` steps of the uniform random behaviour in `task`: at
+    every decision a uniform choice among a primitive (one uniformly random action) and each
+    option whose initiation set holds the state (run until its termination set or its cap).
+    An episode that reaches the goal ends there. Actions are (N, 2) floats, the primitive ones
+    taken inside options too."""
     if episodes < 1 or steps < 1:
         raise ValueError(f"episodes and steps must be positive, got {episodes} and {steps}")
     if starts not in ("fixed", "uniform"):
@@ -37,18 +40,28 @@ def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator,
     obs, actions, next_obs, continues = [], [], [], []
     for _ in tqdm(range(episodes), desc=f"sample Point{task.capitalize()}", unit="episode",
                   disable=not progress):
-        options = None
+        reset_options = None
         if starts == "uniform":
-            options = {"xy": env.layout.sample_free(rng, 1, margin=ROBOT_RADIUS + 0.05)[0]}
-        current, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
-        episode_actions = rng.uniform(low, high, size=(steps, 2))
-        for t, action in enumerate(episode_actions):
+            reset_options = {"xy": env.layout.sample_free(rng, 1, margin=ROBOT_RADIUS + 0.05)[0]}
+        current, _ = env.reset(seed=int(rng.integers(2**31)), options=reset_options)
+        running, ran = None, 0   # the option being run, and its steps so far
+        for t in range(steps):
+            if running is None:
+                choices = [None, *(o for o in options if o.initiation(current[None])[0])]
+                pick = int(rng.integers(len(choices))) if len(choices) > 1 else 0
+                running, ran = choices[pick], 0
+            if running is None:
+                action = rng.uniform(low, high)
+            else:
+                action = np.clip(running.policy(current[None])[0], low, high)
             nxt, _, terminated, _, _ = env.step(action)
             obs.append(current)
             actions.append(action)
             next_obs.append(nxt)
             continues.append(not terminated and t < steps - 1)
-            current = nxt
+            current, ran = nxt, ran + 1
+            if running is not None and running.stops(nxt[None], ran)[0]:
+                running = None
             if terminated:
                 break
     return Transitions(np.array(obs), np.array(actions), np.array(next_obs),
