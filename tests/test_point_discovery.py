@@ -107,3 +107,24 @@ def test_sampling_with_an_option_runs_it_to_its_set():
     assert with_option.obs[:, 0].max() > 6 > alone.obs[:, 0].max()
     assert with_option.action.shape == (1200, 2)
     assert np.abs(with_option.action[:, 1]).max() <= 0.25
+
+
+def test_discover_point_options_gives_two_deterministic_options():
+    """Two options on a tiny budget: each has a termination set inside the sampled data and a
+    DDPG policy of the robot's action shape, and one seed gives the same options twice."""
+    from covering.config import DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.point_discovery import discover_point_options
+
+    kwargs = {"discovery": PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=50),
+              "eigen": EigenConfig(eta=1.0, hidden=(16,), train_steps=30, batch_size=64),
+              "ddpg": DDPGConfig(actor_hidden=(16,), critic_hidden=(16, 16), batch_size=32,
+                                 train_steps=20), "seed": 3}
+    found = discover_point_options(2, "maze", **kwargs)
+    again = discover_point_options(2, "maze", **kwargs)
+    states = sample_point("maze", 2, 100, np.random.default_rng(9)).obs
+    for first, second in zip(found, again, strict=True):
+        assert first.option.policy(states).shape == (len(states), 2)
+        assert first.option.max_steps == 50 and first.data_size == 600
+        np.testing.assert_array_equal(first.option.policy(states), second.option.policy(states))
+        assert first.option.threshold == second.option.threshold
+        assert 0 < first.option.termination(states).mean() < 1

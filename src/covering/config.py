@@ -16,6 +16,7 @@ OBJECTIVES = ("gdo", "ggdo", "allo")
 ORIENTATIONS = ("away", "toward", "none", "farthest")   # covering.options.build_option
 # and the one that also needs walks over primitives alone (Pinball discovery samples them)
 WALK_ORIENTATIONS = (*ORIENTATIONS, "farthest-primitive")
+OPTION_REWARDS = ("goal", "pseudo")   # covering.options.build_option
 
 
 def arg(default, help: str, **kwargs):
@@ -220,6 +221,37 @@ class DDPGConfig:
 
 
 @dataclass(frozen=True)
+class PointDiscoveryConfig:
+    """Offline discovery in the point tasks (the paper's Section 4.1): per option, episodes of
+    the uniform random behaviour over primitives and the options so far, f (eta 1 in the
+    paper), the termination set at the k-th percentile, and a DDPG option policy."""
+
+    episodes: int = arg(200, "episodes sampled before each option")
+    steps: int = arg(2000, "steps per episode")
+    k: float = arg(10.0, "percentile of f below which an option terminates (0-100)")
+    orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
+                              "none or farthest", choices=ORIENTATIONS)
+    option_reward: str = arg("goal", "reward of the option policies: goal (+1 on entering the "
+                                     "termination set, terminal there; targets clipped to "
+                                     "[0, 1]) or pseudo (the paper's f(s) - f(s'))",
+                             choices=OPTION_REWARDS)
+    max_option_steps: int = arg(500, "cap on one option run, in primitive steps (0: no cap)")
+
+    def __post_init__(self):
+        _require(self.episodes > 0 and self.steps > 0,
+                 f"episodes and steps must be positive, got {self.episodes} and {self.steps}")
+        _require(0 <= self.k <= 100 and math.isfinite(self.k),
+                 f"percentile k must be in [0, 100], got {self.k}")
+        _require(self.orient in ORIENTATIONS,
+                 f"orient must be one of {', '.join(ORIENTATIONS)}, got {self.orient!r}")
+        _require(self.option_reward in OPTION_REWARDS,
+                 f"option_reward must be one of {', '.join(OPTION_REWARDS)}, "
+                 f"got {self.option_reward!r}")
+        _require(self.max_option_steps >= 0,
+                 f"max_option_steps must be >= 0 (0: no cap), got {self.max_option_steps}")
+
+
+@dataclass(frozen=True)
 class EigenRunConfig:
     """One eigenfunction-quality run: sample walks on a map, learn f, compare it with the exact
     Fiedler vector (the `eigen` task of `covering sweep`, and `covering eigen`)."""
@@ -283,7 +315,6 @@ class CoverTimeRunConfig:
 
 
 OPTION_LEARNERS = ("fitted-q", "sgd", "cells")
-OPTION_REWARDS = ("goal", "pseudo")
 F_INPUTS = {"state": None, "position": (0, 1)}   # -> the observation columns f reads
 
 

@@ -9,9 +9,13 @@ the Fiedler vector of the maze's free space to check a learned f against.
   continuous limit of the robot's random walk, so its Fiedler vector is the f to expect.
 - `cell_means`: a function of observations averaged over the states that fall in each square
   (over heading, velocity and time), the learned f put on that grid.
+- `discover_point_options`: Algorithm 1 once per option, with DDPG option policies.
+- `point_reach_trials`: whether an option reaches its termination set from the start.
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -139,3 +143,46 @@ def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: in
             if terminated:
                 break
     return ReachTrials(reached, steps, positions)
+
+
+def option_learner(data: Transitions, task: str, discovery, ddpg, observe_block: bool):
+    """The DDPG option learner for `data`: inputs scaled by the data's range, outputs by the
+    robot's action space, targets clipped to [0, 1] on the goal reward."""
+    from covering.learners.ddpg import DDPGPolicyLearner
+
+    space = PointEnv(task, observe_block=observe_block).action_space
+    return DDPGPolicyLearner(tuple(data.obs.min(axis=0)), tuple(data.obs.max(axis=0)),
+                             tuple(space.low.astype(float)), tuple(space.high.astype(float)),
+                             ddpg, bounds=(0.0, 1.0) if discovery.option_reward == "goal"
+                             else None)
+
+
+def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg, seed: int,
+                           observe_block: bool = False, log=None, progress: bool = False):
+    """Algorithm 1, `n_options` times, each option's data sampled with the ones before it:
+    `DiscoveredOption`s with their (oriented) f. Each option draws from its own generators,
+    so one seed gives one list."""
+    from covering.eigenfunction import train_eigenfunction
+    from covering.options import DiscoveredOption, build_option, segment_starts
+
+    log = log or (lambda message: None)
+    found = []
+    for i in tqdm(range(n_options), desc="discover options", unit="option",
+                  disable=not progress):
+        started = time.perf_counter()
+        rng = np.random.default_rng([seed, 7, i])
+        data = sample_point(task, discovery.episodes, discovery.steps, rng,
+                            options=tuple(d.option for d in found),
+                            observe_block=observe_block)
+        f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)))
+        learner = option_learner(data, task, discovery, ddpg, observe_block)
+        option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
+                                 start_obs=data.obs[segment_starts(data)],
+                                 rng=np.random.default_rng([seed, 8, i]),
+                                 reward=discovery.option_reward,
+                                 max_steps=discovery.max_option_steps or None)
+        seconds = time.perf_counter() - started
+        log(f"option {i + 1}: {data.size} transitions, f in {stats['seconds']:.0f} s, "
+            f"threshold {option.threshold:.4f}, policy {option.policy.info}, {seconds:.0f} s")
+        found.append(DiscoveredOption(option, f, data.size, seconds))
+    return found
