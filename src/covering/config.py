@@ -33,6 +33,10 @@ def _require(ok: bool, message: str) -> None:
         raise ConfigError(message)
 
 
+def _require_choice(name: str, value, choices) -> None:
+    _require(value in choices, f"{name} must be one of {', '.join(choices)}, got {value!r}")
+
+
 @dataclass(frozen=True)
 class EigenConfig:
     """How f, the Laplacian eigenfunction, is learned from transitions."""
@@ -59,8 +63,7 @@ class EigenConfig:
     max_seconds: float = arg(math.inf, "stop training after this many seconds")
 
     def __post_init__(self):
-        _require(self.objective in OBJECTIVES,
-                 f"objective must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
+        _require_choice("objective", self.objective, OBJECTIVES)
         _require(self.d >= 2, f"d must be at least 2 (the constant and f), got {self.d}")
         _require(self.eta > 0 and math.isfinite(self.eta),
                  f"eta must be a positive number, got {self.eta}")
@@ -109,8 +112,7 @@ class OptionConfig:
     def __post_init__(self):
         _require(0 <= self.k <= 100 and math.isfinite(self.k),
                  f"percentile k must be in [0, 100], got {self.k}")
-        _require(self.orient in ORIENTATIONS,
-                 f"orient must be one of {', '.join(ORIENTATIONS)}, got {self.orient!r}")
+        _require_choice("orient", self.orient, ORIENTATIONS)
         _require(0 <= self.gamma < 1, f"gamma must be in [0, 1), got {self.gamma}")
         _require(0 < self.alpha <= 1, f"alpha must be in (0, 1], got {self.alpha}")
         _require(self.sweeps > 0, f"sweeps must be positive, got {self.sweeps}")
@@ -242,11 +244,8 @@ class PointDiscoveryConfig:
                  f"episodes and steps must be positive, got {self.episodes} and {self.steps}")
         _require(0 <= self.k <= 100 and math.isfinite(self.k),
                  f"percentile k must be in [0, 100], got {self.k}")
-        _require(self.orient in ORIENTATIONS,
-                 f"orient must be one of {', '.join(ORIENTATIONS)}, got {self.orient!r}")
-        _require(self.option_reward in OPTION_REWARDS,
-                 f"option_reward must be one of {', '.join(OPTION_REWARDS)}, "
-                 f"got {self.option_reward!r}")
+        _require_choice("orient", self.orient, ORIENTATIONS)
+        _require_choice("option_reward", self.option_reward, OPTION_REWARDS)
         _require(self.max_option_steps >= 0,
                  f"max_option_steps must be >= 0 (0: no cap), got {self.max_option_steps}")
 
@@ -306,8 +305,7 @@ class CoverTimeRunConfig:
     option: OptionConfig = arg(OptionConfig(), "dco: how an option is built from f")
 
     def __post_init__(self):
-        _require(self.method in COVER_TIME_METHODS,
-                 f"method must be one of {', '.join(COVER_TIME_METHODS)}, got {self.method!r}")
+        _require_choice("method", self.method, COVER_TIME_METHODS)
         _require(self.method == "none" or (len(self.options) > 0 and min(self.options) >= 1),
                  f"options must list counts >= 1, got {self.options}")
         _require(self.walks >= 2 and self.max_steps >= 1,
@@ -363,19 +361,13 @@ class PinballDiscoveryConfig:
                  f"trajectory_length must be positive, got {self.trajectory_length}")
         _require(0 <= self.k <= 100 and math.isfinite(self.k),
                  f"percentile k must be in [0, 100], got {self.k}")
-        _require(self.orient in WALK_ORIENTATIONS,
-                 f"orient must be one of {', '.join(WALK_ORIENTATIONS)}, got {self.orient!r}")
-        _require(self.option_learner in OPTION_LEARNERS,
-                 f"option_learner must be one of {', '.join(OPTION_LEARNERS)}, "
-                 f"got {self.option_learner!r}")
-        _require(self.option_reward in OPTION_REWARDS,
-                 f"option_reward must be one of {', '.join(OPTION_REWARDS)}, "
-                 f"got {self.option_reward!r}")
+        _require_choice("orient", self.orient, WALK_ORIENTATIONS)
+        _require_choice("option_learner", self.option_learner, OPTION_LEARNERS)
+        _require_choice("option_reward", self.option_reward, OPTION_REWARDS)
         _require(self.ridge > 0 and math.isfinite(self.ridge),
                  f"ridge must be a positive number, got {self.ridge}")
         _require(self.passes > 0, f"passes must be positive, got {self.passes}")
-        _require(self.f_inputs in F_INPUTS,
-                 f"f_inputs must be one of {', '.join(F_INPUTS)}, got {self.f_inputs!r}")
+        _require_choice("f_inputs", self.f_inputs, F_INPUTS)
         _require(self.max_option_steps >= 0,
                  f"max_option_steps must be >= 0 (0: no cap), got {self.max_option_steps}")
 
@@ -411,8 +403,7 @@ class PinballRunConfig:
     q: QConfig = arg(QConfig(), "Fourier Q-learning of the agent and the option policies")
 
     def __post_init__(self):
-        _require(self.method in PINBALL_METHODS,
-                 f"method must be one of {', '.join(PINBALL_METHODS)}, got {self.method!r}")
+        _require_choice("method", self.method, PINBALL_METHODS)
         _require(self.options >= 0, f"options must be >= 0, got {self.options}")
         _require(self.method == "flat" or self.options > 0,
                  f"method {self.method} needs options >= 1")
