@@ -385,6 +385,16 @@ class PinballDiscoveryConfig:
 PINBALL_METHODS = ("flat", "base-pretrained", "dco")
 
 
+def _require_agent_fields(run) -> None:
+    """The fields every task with an agent has: method, options, episodes, max_steps."""
+    _require_choice("method", run.method, PINBALL_METHODS)
+    _require(run.options >= 0, f"options must be >= 0, got {run.options}")
+    _require(run.method == "flat" or run.options > 0,
+             f"method {run.method} needs options >= 1")
+    _require(run.episodes > 0, f"episodes must be positive, got {run.episodes}")
+    _require(run.max_steps > 0, f"max_steps must be positive, got {run.max_steps}")
+
+
 @dataclass(frozen=True)
 class PinballRunConfig:
     """One Pinball run: discover options (dco) or pretrain on the reward (base-pretrained),
@@ -403,12 +413,42 @@ class PinballRunConfig:
     q: QConfig = arg(QConfig(), "Fourier Q-learning of the agent and the option policies")
 
     def __post_init__(self):
-        _require_choice("method", self.method, PINBALL_METHODS)
-        _require(self.options >= 0, f"options must be >= 0, got {self.options}")
-        _require(self.method == "flat" or self.options > 0,
-                 f"method {self.method} needs options >= 1")
-        _require(self.episodes > 0, f"episodes must be positive, got {self.episodes}")
-        _require(self.max_steps > 0, f"max_steps must be positive, got {self.max_steps}")
+        _require_agent_fields(self)
+
+
+POINT_TASKS = ("maze", "push", "fall")
+
+
+@dataclass(frozen=True)
+class PointRunConfig:
+    """One run of the point tasks offline (the paper's Section 4.1, Figure 3f-h): options
+    discovered first (dco), then a double-DQN high level over a fixed set of primitive actions
+    plus the options learns the task."""
+
+    task: str = arg("maze", "maze (PointMaze), push (PointPush) or fall (PointFall)",
+                    choices=POINT_TASKS)
+    method: str = arg("dco", "flat (primitives only), base-pretrained (flat, first trained on "
+                             "the task for options x discovery episodes) or dco",
+                      choices=PINBALL_METHODS)
+    options: int = arg(3, "options to discover (dco); base-pretrained pretrains for "
+                          "options x discovery.episodes episodes")
+    observe_block: bool = arg(True, "observe the block's (x, y, z) in PointPush and PointFall "
+                                    "(PointMaze has none): without it the state of the task, "
+                                    "and so f, cannot see whether the block has moved")
+    episodes: int = arg(100, "episodes of learning the task")
+    max_steps: int = arg(2000, "time limit of an episode (truncation, not termination)")
+    discovery: PointDiscoveryConfig = arg(PointDiscoveryConfig(), "offline discovery")
+    eigen: EigenConfig = arg(EigenConfig(eta=1.0), "how f is learned (the paper: eta = 1)")
+    dqn: DQNConfig = arg(DQNConfig(), "the high level's double DQN (the paper's Appendix A.2)")
+    ddpg: DDPGConfig = arg(DDPGConfig(), "the option policies' DDPG (proxy settings)")
+    replay: int = arg(200_000, "transitions the high level's replay holds")
+
+    def __post_init__(self):
+        _require_choice("task", self.task, POINT_TASKS)
+        _require_agent_fields(self)
+        _require(self.replay >= self.dqn.batch_size,
+                 f"replay must hold at least a minibatch ({self.dqn.batch_size}), got "
+                 f"{self.replay}")
 
 
 def to_dict(config) -> dict:

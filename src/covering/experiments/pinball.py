@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 
 from covering.config import PinballRunConfig
+from covering.experiments.learning import learn_task
 from covering.experiments.registry import Task, register
 
 
@@ -62,7 +63,7 @@ def figure4_data(config, options, rng: np.random.Generator, directory, length: i
 
 def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
     """Discover options (dco) or pretrain (base-pretrained), then learn Pinball's task."""
-    from covering.agent import HierarchicalAgent, run_episode
+    from covering.agent import HierarchicalAgent
     from covering.discovery import discover_pinball_options, pinball_basis, policy_record
     from covering.envs.pinball.config import load_config
     from covering.envs.pinball.physics import N_ACTIONS
@@ -87,32 +88,10 @@ def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
                                         ctx.directory))
         summary["thresholds"] = [o.threshold for o in options]
     agent = HierarchicalAgent.fourier(basis, N_ACTIONS, options, config.q)
-    if config.method == "base-pretrained":
-        pretraining = config.options * config.discovery.trajectories
-        for _ in range(pretraining):
-            run_episode(env, agent, rng)
-        ctx.log(f"pretrained on the reward for {pretraining} episodes")
-    summary["pretraining_seconds"] = time.perf_counter() - started
-
-    returns, goals = [], []
-    env.reset(seed=seed)
-    for episode in range(config.episodes):
-        result = run_episode(env, agent, rng)
-        returns.append(result.episode_return)
-        goals.append(result.terminated)
-        ctx.record(episode=episode + 1, episode_return=result.episode_return,
-                   steps=result.steps, goal=int(result.terminated))
-        if (episode + 1) % 10 == 0:
-            ctx.log(f"episode {episode + 1}: mean return of the last 10 "
-                    f"{np.mean(returns[-10:]):.3f}, goal rate {np.mean(goals[-10:]):.1f}")
-    summary.update({
-        "mean_return": float(np.mean(returns)),
-        "final_return": float(np.mean(returns[-10:])),
-        "goal_rate": float(np.mean(goals)),
-        "seconds": time.perf_counter() - started,
-    })
-    for i, record in enumerate(agent.option_summary()):
-        summary.update({f"option{i + 1}_{k}": v for k, v in record.items()})
+    pretraining = (config.options * config.discovery.trajectories
+                   if config.method == "base-pretrained" else 0)
+    summary.update(learn_task(env, agent, rng, ctx, episodes=config.episodes, seed=seed,
+                              pretraining=pretraining, started=started))
     return summary
 
 

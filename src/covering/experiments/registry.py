@@ -14,7 +14,8 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
-BUILT_IN = ("covering.experiments.grid_tasks", "covering.experiments.pinball")
+BUILT_IN = ("covering.experiments.grid_tasks", "covering.experiments.pinball",
+            "covering.experiments.point")
 """The modules that register the package's own tasks."""
 
 TASKS: dict[str, Task] = {}

@@ -184,3 +184,22 @@ class PointEnv(gym.Env):
         self._renderer = None
         mujoco.mj_setState(self.model, self.data, physics, mujoco.mjtState.mjSTATE_INTEGRATION)
         mujoco.mj_forward(self.model, self.data)
+
+
+def observation_bounds(layout, observe_block: bool, max_steps: int) -> tuple[np.ndarray,
+                                                                            np.ndarray]:
+    """Where each observation entry lies (for scaling a network's inputs): positions within
+    the layout, the heading in [-pi, pi], velocities up to the fastest command (0.2 per 0.02 s
+    step, 0.25 of turn per step), time up to the episode's limit, and the block inside the
+    layout, from the floor to its resting height."""
+    n_rows, n_cols = layout.shape
+    (x0, y0), (x1, y1) = layout.centre(0, 0), layout.centre(n_rows - 1, n_cols - 1)
+    half = layout.cell_size / 2
+    speed, turn_rate = MOVE_SCALE / 0.02, 0.25 / 0.02
+    low = [x0 - half, y0 - half, -math.pi, -speed, -speed, -turn_rate, 0.0]
+    high = [x1 + half, y1 + half, math.pi, speed, speed, turn_rate, 0.001 * max_steps]
+    if observe_block:
+        top = layout.platform_height + 0.5 * layout.cell_size
+        low += [x0 - half, y0 - half, 0.0]
+        high += [x1 + half, y1 + half, top]
+    return np.array(low), np.array(high)

@@ -1,0 +1,62 @@
+"""The point task end to end on a tiny budget: flat, base-pretrained and dco run on a point
+task, record every episode and their options' reach, and one seed gives one result."""
+
+import pytest
+
+from covering.config import ConfigError, PointRunConfig
+from covering.experiments import Sweep, load_results, run_sweep
+
+TINY = {"episodes": 2, "max_steps": 100, "replay": 200,
+        "discovery": {"episodes": 2, "steps": 150, "max_option_steps": 30},
+        "eigen": {"train_steps": 30, "batch_size": 64, "hidden": [8]},
+        "dqn": {"hidden": [16], "batch_norm": False, "batch_size": 16},
+        "ddpg": {"actor_hidden": [16], "critic_hidden": [16, 16], "batch_size": 16,
+                 "train_steps": 20}}
+AGENTS = [{"label": "flat", "method": "flat", "options": 0},
+          {"label": "base-pretrained", "method": "base-pretrained", "options": 1},
+          {"label": "dco-2", "method": "dco", "options": 2}]
+
+
+@pytest.fixture(scope="module")
+def sweep_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("point") / "sweep"
+    sweep = Sweep(name="point-tiny", task="point", seeds=(0,), base=TINY | {"task": "fall"},
+                  axes={"agent": AGENTS})
+    outcome = run_sweep(sweep, out, backend="serial", progress=False)
+    assert outcome.failed == {}
+    return out
+
+
+def test_every_method_learns_for_the_episodes(sweep_dir):
+    results = load_results(sweep_dir)
+    assert len(results.runs) == 3
+    for run in results.runs:
+        rows = (run["dir"] / "metrics.csv").read_text().splitlines()
+        assert rows[0] == "episode,episode_return,steps,goal" and len(rows) == 1 + 2
+        # a step pays at least -1 (the distance over the largest distance), the goal 8000
+        assert run["metrics"]["mean_return"] >= -100 - 1e-9
+    dco = next(r for r in results.runs if r["labels"]["agent"] == "dco-2")
+    metrics = dco["metrics"]
+    assert len(metrics["thresholds"]) == 2
+    assert 0 <= metrics["option1_reach_rate"] <= 1 and metrics["option2_picked"] >= 0
+
+
+def test_one_seed_gives_one_result(sweep_dir, tmp_path):
+    again = tmp_path / "again"
+    sweep = Sweep(name="point-tiny", task="point", seeds=(0,), base=TINY | {"task": "fall"},
+                  axes={"agent": AGENTS[2:]})
+    assert run_sweep(sweep, again, backend="serial", progress=False).failed == {}
+    first = next(r for r in load_results(sweep_dir).runs if r["labels"]["agent"] == "dco-2")
+    second = load_results(again).runs[0]
+    assert (first["dir"] / "metrics.csv").read_bytes() == \
+        (second["dir"] / "metrics.csv").read_bytes()
+
+
+@pytest.mark.parametrize("fields, match", [
+    ({"task": "ant"}, "task must be one of maze, push, fall"),
+    ({"method": "dco", "options": 0}, "needs options >= 1"),
+    ({"replay": 10}, "replay must hold at least a minibatch"),
+])
+def test_bad_point_configs_are_refused(fields, match):
+    with pytest.raises(ConfigError, match=match):
+        PointRunConfig(**fields)
