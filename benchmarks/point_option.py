@@ -25,7 +25,11 @@ from covering.eigenfunction import train_eigenfunction  # noqa: E402
 from covering.envs.point.env import PointEnv  # noqa: E402
 from covering.learners.ddpg import DDPGPolicyLearner  # noqa: E402
 from covering.options import build_option  # noqa: E402
-from covering.point_discovery import point_reach_trials, sample_point  # noqa: E402
+from covering.point_discovery import (  # noqa: E402
+    f_columns,
+    point_reach_trials,
+    sample_point,
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -34,6 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reward", default="goal", choices=("goal", "pseudo"))
     parser.add_argument("--target-noise", type=float, default=0.0)
     parser.add_argument("--k", type=float, default=10.0)
+    parser.add_argument("--f-inputs", default="without-time",
+                        choices=("without-time", "observation", "position"))
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--train-steps", type=int, default=20000)
@@ -47,7 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     data = sample_point(args.task, args.episodes, args.steps, rng, observe_block=observe_block)
     sample_s = time.perf_counter() - started
-    f, stats = train_eigenfunction(data, EigenConfig(eta=1.0), seed=args.seed)
+    f, stats = train_eigenfunction(data, EigenConfig(eta=1.0), seed=args.seed,
+                                   columns=f_columns(args.f_inputs, data.obs.shape[1]))
     env = PointEnv(args.task, observe_block=observe_block)
     config = dataclasses.replace(DDPGConfig(), target_noise=args.target_noise,
                                  train_steps=args.train_steps)
@@ -64,6 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     reached_steps = trials.steps[trials.reached]
     result = {
         "task": args.task, "reward": args.reward, "target_noise": args.target_noise,
+        "f_inputs": args.f_inputs,
         "transitions": data.size, "sample_seconds": sample_s, "f_seconds": stats["seconds"],
         "fit_seconds": fit_s, "final_loss": option.policy.info["final_loss"],
         "set_centre": data.obs[in_set, :2].mean(axis=0).tolist(),

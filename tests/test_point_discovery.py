@@ -123,8 +123,17 @@ def test_discover_point_options_gives_two_deterministic_options():
     again = discover_point_options(2, "maze", **kwargs)
     states = sample_point("maze", 2, 100, np.random.default_rng(9)).obs
     for first, second in zip(found, again, strict=True):
+        assert first.eigenfunction.columns == (0, 1, 2, 3, 4, 5)   # f never sees time
         assert first.option.policy(states).shape == (len(states), 2)
         assert first.option.max_steps == 50 and first.data_size == 600
         np.testing.assert_array_equal(first.option.policy(states), second.option.policy(states))
         assert first.option.threshold == second.option.threshold
         assert 0 < first.option.termination(states).mean() < 1
+
+
+def test_f_columns_leave_out_time_by_default():
+    from covering.point_discovery import f_columns
+
+    assert f_columns("without-time", 7) == (0, 1, 2, 3, 4, 5)
+    assert f_columns("without-time", 10) == (0, 1, 2, 3, 4, 5, 7, 8, 9)
+    assert f_columns("observation", 10) is None and f_columns("position", 7) == (0, 1)

@@ -222,6 +222,9 @@ class DDPGConfig:
         _require(self.train_steps > 0, f"train_steps must be positive, got {self.train_steps}")
 
 
+POINT_F_INPUTS = ("without-time", "observation", "position")
+
+
 @dataclass(frozen=True)
 class PointDiscoveryConfig:
     """Offline discovery in the point tasks (the paper's Section 4.1): per option, episodes of
@@ -238,8 +241,15 @@ class PointDiscoveryConfig:
                                      "[0, 1]) or pseudo (the paper's f(s) - f(s'))",
                              choices=OPTION_REWARDS)
     max_option_steps: int = arg(500, "cap on one option run, in primitive steps (0: no cap)")
+    f_inputs: str = arg("without-time", "what f is learned over: the observation without its "
+                                        "time feature (the default: from a fixed start, time "
+                                        "is what a random walk changes most slowly, and a set "
+                                        "of late states cannot be reached), the whole "
+                                        "observation, or the position (x, y) alone",
+                        choices=POINT_F_INPUTS)
 
     def __post_init__(self):
+        _require_choice("f_inputs", self.f_inputs, POINT_F_INPUTS)
         _require(self.episodes > 0 and self.steps > 0,
                  f"episodes and steps must be positive, got {self.episodes} and {self.steps}")
         _require(0 <= self.k <= 100 and math.isfinite(self.k),

@@ -145,6 +145,19 @@ def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: in
     return ReachTrials(reached, steps, positions)
 
 
+TIME_COLUMN = 6
+"""The observation's 0.001 t (`covering.envs.point.env`)."""
+
+
+def f_columns(f_inputs: str, obs_dim: int) -> tuple[int, ...] | None:
+    """The observation columns f is learned over for `PointDiscoveryConfig.f_inputs`."""
+    if f_inputs == "observation":
+        return None
+    if f_inputs == "position":
+        return (0, 1)
+    return tuple(c for c in range(obs_dim) if c != TIME_COLUMN)
+
+
 def option_learner(data: Transitions, task: str, discovery, ddpg, observe_block: bool):
     """The DDPG option learner for `data`: inputs scaled by the data's range, outputs by the
     robot's action space, targets clipped to [0, 1] on the goal reward."""
@@ -174,7 +187,8 @@ def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg,
         data = sample_point(task, discovery.episodes, discovery.steps, rng,
                             options=tuple(d.option for d in found),
                             observe_block=observe_block)
-        f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)))
+        f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)),
+                                       columns=f_columns(discovery.f_inputs, data.obs.shape[1]))
         learner = option_learner(data, task, discovery, ddpg, observe_block)
         option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
                                  start_obs=data.obs[segment_starts(data)],
