@@ -55,6 +55,9 @@ def main(argv: list[str] | None = None) -> int:
     sample_s = time.perf_counter() - started
     f, stats = train_eigenfunction(data, EigenConfig(eta=1.0), seed=args.seed,
                                    columns=f_columns(args.f_inputs, data.obs.shape[1]))
+    values = f(data.obs)   # as learned, before the orientation: what f follows
+    correlations = {f"corr_f_{name}": float(np.corrcoef(values, column)[0, 1])
+                    for name, column in (("time", data.obs[:, 6]), ("x", data.obs[:, 0]))}
     env = PointEnv(args.task, observe_block=observe_block)
     config = dataclasses.replace(DDPGConfig(), target_noise=args.target_noise,
                                  train_steps=args.train_steps)
@@ -77,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         "set_centre": data.obs[in_set, :2].mean(axis=0).tolist(),
         "reach_rate": float(trials.reached.mean()),
         "reach_steps_median": float(np.median(reached_steps)) if len(reached_steps) else None,
-        "data_max_y": float(data.obs[:, 1].max()), "data_max_x": float(data.obs[:, 0].max())}
+        "data_max_y": float(data.obs[:, 1].max()), "data_max_x": float(data.obs[:, 0].max()),
+        **correlations}
     print(" ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
                    for k, v in result.items()))
     if args.out:
