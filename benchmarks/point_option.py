@@ -20,13 +20,13 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from covering.config import DDPGConfig, EigenConfig  # noqa: E402
+from covering.config import DDPGConfig, EigenConfig, PointDiscoveryConfig  # noqa: E402
 from covering.eigenfunction import train_eigenfunction  # noqa: E402
-from covering.envs.point.env import PointEnv  # noqa: E402
-from covering.learners.ddpg import DDPGPolicyLearner  # noqa: E402
 from covering.options import build_option  # noqa: E402
 from covering.point_discovery import (  # noqa: E402
+    TIME_COLUMN,
     f_columns,
+    option_learner,
     point_reach_trials,
     sample_point,
 )
@@ -57,13 +57,11 @@ def main(argv: list[str] | None = None) -> int:
                                    columns=f_columns(args.f_inputs, data.obs.shape[1]))
     values = f(data.obs)   # as learned, before the orientation: what f follows
     correlations = {f"corr_f_{name}": float(np.corrcoef(values, column)[0, 1])
-                    for name, column in (("time", data.obs[:, 6]), ("x", data.obs[:, 0]))}
-    env = PointEnv(args.task, observe_block=observe_block)
+                    for name, column in (("time", data.obs[:, TIME_COLUMN]),
+                                         ("x", data.obs[:, 0]))}
     config = dataclasses.replace(DDPGConfig(), target_noise=args.target_noise,
                                  train_steps=args.train_steps)
-    learner = DDPGPolicyLearner(tuple(data.obs.min(axis=0)), tuple(data.obs.max(axis=0)),
-                                tuple(env.action_space.low), tuple(env.action_space.high),
-                                config, bounds=(0.0, 1.0) if args.reward == "goal" else None)
+    learner = option_learner(data, PointDiscoveryConfig(option_reward=args.reward), config)
     started = time.perf_counter()
     option, f = build_option(data, f, args.k, learner, start_obs=data.obs[:1], rng=rng,
                              reward=args.reward, max_steps=args.cap)

@@ -21,7 +21,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from covering.envs.gridmap import GridMap, parse_map
-from covering.envs.point.env import PointEnv
+from covering.envs.point.env import ACTION_HIGH, ACTION_LOW, PointEnv
 from covering.envs.point.layouts import Layout
 from covering.envs.point.model import ROBOT_RADIUS
 from covering.types import Transitions
@@ -40,7 +40,7 @@ def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator,
     if starts not in ("fixed", "uniform"):
         raise ValueError(f"starts must be fixed or uniform, got {starts!r}")
     env = PointEnv(task, observe_block=observe_block)
-    low, high = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
+    low, high = ACTION_LOW, ACTION_HIGH
     obs, actions, next_obs, continues = [], [], [], []
     for _ in tqdm(range(episodes), desc=f"sample Point{task.capitalize()}", unit="episode",
                   disable=not progress):
@@ -124,7 +124,7 @@ def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: in
         raise ValueError(f"need tries >= 1 and epsilon in [0, 1], got {tries}, {epsilon}")
     limit = int(max_steps or option.max_steps or 1000)
     env = PointEnv(task, observe_block=observe_block)
-    low, high = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
+    low, high = ACTION_LOW, ACTION_HIGH
     reached = np.zeros(tries, dtype=bool)
     steps = np.zeros(tries, dtype=np.int64)
     positions = np.full((tries, limit + 1, 2), np.nan)
@@ -158,16 +158,14 @@ def f_columns(f_inputs: str, obs_dim: int) -> tuple[int, ...] | None:
     return tuple(c for c in range(obs_dim) if c != TIME_COLUMN)
 
 
-def option_learner(data: Transitions, task: str, discovery, ddpg, observe_block: bool):
+def option_learner(data: Transitions, discovery, ddpg):
     """The DDPG option learner for `data`: inputs scaled by the data's range, outputs by the
     robot's action space, targets clipped to [0, 1] on the goal reward."""
     from covering.learners.ddpg import DDPGPolicyLearner
 
-    space = PointEnv(task, observe_block=observe_block).action_space
     return DDPGPolicyLearner(tuple(data.obs.min(axis=0)), tuple(data.obs.max(axis=0)),
-                             tuple(space.low.astype(float)), tuple(space.high.astype(float)),
-                             ddpg, bounds=(0.0, 1.0) if discovery.option_reward == "goal"
-                             else None)
+                             tuple(ACTION_LOW), tuple(ACTION_HIGH), ddpg,
+                             bounds=(0.0, 1.0) if discovery.option_reward == "goal" else None)
 
 
 def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg, seed: int,
@@ -189,7 +187,7 @@ def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg,
                             observe_block=observe_block)
         f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)),
                                        columns=f_columns(discovery.f_inputs, data.obs.shape[1]))
-        learner = option_learner(data, task, discovery, ddpg, observe_block)
+        learner = option_learner(data, discovery, ddpg)
         option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
                                  start_obs=data.obs[segment_starts(data)],
                                  rng=np.random.default_rng([seed, 8, i]),

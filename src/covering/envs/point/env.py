@@ -28,12 +28,15 @@ import numpy as np
 from gymnasium import spaces
 
 from covering.envs.point.layouts import GOAL_RADIUS, LAYOUTS
-from covering.envs.point.model import FRAME_SKIP, ROBOT_RADIUS, model_xml
+from covering.envs.point.model import FRAME_SKIP, ROBOT_RADIUS, TIMESTEP, model_xml
 
 GOAL_REWARD = 8000.0
 MOVE_SCALE = 0.2
 """HIRO: the robot moves 0.2 a0 along its heading per step."""
 OBS_SIZE = 7
+ACTION_LOW = np.array([-1.0, -0.25])
+ACTION_HIGH = np.array([1.0, 0.25])
+"""HIRO's action space: (move, turn)."""
 TWO_PI = 2 * math.pi
 
 
@@ -59,8 +62,8 @@ class PointEnv(gym.Env):
         self._goal = self.layout.goal
         self._scale = self.layout.max_goal_distance
         self._fall_z = self.layout.platform_height   # robot centre below it: in the chasm
-        self.action_space = spaces.Box(np.array([-1.0, -0.25], dtype=np.float32),
-                                       np.array([1.0, 0.25], dtype=np.float32), dtype=np.float32)
+        self.action_space = spaces.Box(ACTION_LOW.astype(np.float32),
+                                       ACTION_HIGH.astype(np.float32), dtype=np.float32)
         size = OBS_SIZE + (3 if observe_block else 0)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
         self._render_size, self._renderer_kind, self._renderer = render_size, renderer, None
@@ -195,7 +198,8 @@ def observation_bounds(layout, observe_block: bool, max_steps: int) -> tuple[np.
     n_rows, n_cols = layout.shape
     (x0, y0), (x1, y1) = layout.centre(0, 0), layout.centre(n_rows - 1, n_cols - 1)
     half = layout.cell_size / 2
-    speed, turn_rate = MOVE_SCALE / 0.02, 0.25 / 0.02
+    dt = TIMESTEP * FRAME_SKIP
+    speed, turn_rate = MOVE_SCALE * ACTION_HIGH[0] / dt, ACTION_HIGH[1] / dt
     low = [x0 - half, y0 - half, -math.pi, -speed, -speed, -turn_rate, 0.0]
     high = [x1 + half, y1 + half, math.pi, speed, speed, turn_rate, 0.001 * max_steps]
     if observe_block:

@@ -1,0 +1,58 @@
+"""Frozen configuration dataclasses, one per component; defaults live here and only here.
+
+Every field carries its help text in `metadata["help"]`; the CLI is generated from these
+classes (`covering.cliargs`), and the resolved configuration is saved next to every result.
+Values are validated on construction, so bad input fails early with a one-line message.
+
+    fields     the machinery: `arg`, `ConfigError`, dicts in and out, shared choice sets
+    learners   the eigenfunction, Fourier Q-learning, double DQN, DDPG
+    grid       grid worlds: sampling, options, discovery, the eigen/coverage/cover-time runs
+    pinball    Pinball discovery and runs
+    point      the MuJoCo point tasks' discovery and runs
+
+Everything is imported from `covering.config` itself.
+"""
+
+from covering.config.fields import (
+    OPTION_REWARDS,
+    ORIENTATIONS,
+    PINBALL_METHODS,
+    WALK_ORIENTATIONS,
+    ConfigError,
+    arg,
+    from_dict,
+    merge_fields,
+    to_dict,
+    with_values,
+)
+from covering.config.grid import (
+    COVER_TIME_METHODS,
+    CoverageRunConfig,
+    CoverTimeRunConfig,
+    DiscoveryConfig,
+    EigenRunConfig,
+    GridSampleConfig,
+    OptionConfig,
+)
+from covering.config.learners import OBJECTIVES, DDPGConfig, DQNConfig, EigenConfig, QConfig
+from covering.config.pinball import (
+    F_INPUTS,
+    OPTION_LEARNERS,
+    PinballDiscoveryConfig,
+    PinballRunConfig,
+)
+from covering.config.point import (
+    POINT_F_INPUTS,
+    POINT_TASKS,
+    PointDiscoveryConfig,
+    PointRunConfig,
+)
+
+__all__ = [
+    "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES", "OPTION_LEARNERS", "OPTION_REWARDS",
+    "ORIENTATIONS", "PINBALL_METHODS", "POINT_F_INPUTS", "POINT_TASKS", "WALK_ORIENTATIONS",
+    "ConfigError", "CoverTimeRunConfig", "CoverageRunConfig", "DDPGConfig", "DQNConfig",
+    "DiscoveryConfig", "EigenConfig", "EigenRunConfig", "GridSampleConfig", "OptionConfig",
+    "PinballDiscoveryConfig", "PinballRunConfig", "PointDiscoveryConfig", "PointRunConfig",
+    "QConfig", "arg", "from_dict", "merge_fields", "to_dict", "with_values",
+]

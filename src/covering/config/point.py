@@ -1,0 +1,88 @@
+"""The MuJoCo point tasks: offline discovery and one run of the point task."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from covering.config.fields import (
+    OPTION_REWARDS,
+    ORIENTATIONS,
+    PINBALL_METHODS,
+    arg,
+    require,
+    require_agent_fields,
+    require_choice,
+    require_percentile,
+)
+from covering.config.learners import DDPGConfig, DQNConfig, EigenConfig
+
+POINT_F_INPUTS = ("without-time", "observation", "position")
+
+
+@dataclass(frozen=True)
+class PointDiscoveryConfig:
+    """Offline discovery in the point tasks (the paper's Section 4.1): per option, episodes of
+    the uniform random behaviour over primitives and the options so far, f (eta 1 in the
+    paper), the termination set at the k-th percentile, and a DDPG option policy."""
+
+    episodes: int = arg(200, "episodes sampled before each option")
+    steps: int = arg(2000, "steps per episode")
+    k: float = arg(10.0, "percentile of f below which an option terminates (0-100)")
+    orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
+                              "none or farthest", choices=ORIENTATIONS)
+    option_reward: str = arg("goal", "reward of the option policies: goal (+1 on entering the "
+                                     "termination set, terminal there; targets clipped to "
+                                     "[0, 1]) or pseudo (the paper's f(s) - f(s'))",
+                             choices=OPTION_REWARDS)
+    max_option_steps: int = arg(500, "cap on one option run, in primitive steps (0: no cap)")
+    f_inputs: str = arg("without-time", "what f is learned over: the observation without its "
+                                        "time feature (the default: from a fixed start, time "
+                                        "is what a random walk changes most slowly, and a set "
+                                        "of late states cannot be reached), the whole "
+                                        "observation, or the position (x, y) alone",
+                        choices=POINT_F_INPUTS)
+
+    def __post_init__(self):
+        require_choice("f_inputs", self.f_inputs, POINT_F_INPUTS)
+        require(self.episodes > 0 and self.steps > 0,
+                 f"episodes and steps must be positive, got {self.episodes} and {self.steps}")
+        require_percentile(self.k)
+        require_choice("orient", self.orient, ORIENTATIONS)
+        require_choice("option_reward", self.option_reward, OPTION_REWARDS)
+        require(self.max_option_steps >= 0,
+                 f"max_option_steps must be >= 0 (0: no cap), got {self.max_option_steps}")
+
+
+POINT_TASKS = ("maze", "push", "fall")
+
+
+@dataclass(frozen=True)
+class PointRunConfig:
+    """One run of the point tasks offline (the paper's Section 4.1, Figure 3f-h): options
+    discovered first (dco), then a double-DQN high level over a fixed set of primitive actions
+    plus the options learns the task."""
+
+    task: str = arg("maze", "maze (PointMaze), push (PointPush) or fall (PointFall)",
+                    choices=POINT_TASKS)
+    method: str = arg("dco", "flat (primitives only), base-pretrained (flat, first trained on "
+                             "the task for options x discovery episodes) or dco",
+                      choices=PINBALL_METHODS)
+    options: int = arg(3, "options to discover (dco); base-pretrained pretrains for "
+                          "options x discovery.episodes episodes")
+    observe_block: bool = arg(True, "observe the block's (x, y, z) in PointPush and PointFall "
+                                    "(PointMaze has none): without it the state of the task, "
+                                    "and so f, cannot see whether the block has moved")
+    episodes: int = arg(100, "episodes of learning the task")
+    max_steps: int = arg(2000, "time limit of an episode (truncation, not termination)")
+    discovery: PointDiscoveryConfig = arg(PointDiscoveryConfig(), "offline discovery")
+    eigen: EigenConfig = arg(EigenConfig(eta=1.0), "how f is learned (the paper: eta = 1)")
+    dqn: DQNConfig = arg(DQNConfig(), "the high level's double DQN (the paper's Appendix A.2)")
+    ddpg: DDPGConfig = arg(DDPGConfig(), "the option policies' DDPG (proxy settings)")
+    replay: int = arg(200_000, "transitions the high level's replay holds")
+
+    def __post_init__(self):
+        require_choice("task", self.task, POINT_TASKS)
+        require_agent_fields(self)
+        require(self.replay >= self.dqn.batch_size,
+                 f"replay must hold at least a minibatch ({self.dqn.batch_size}), got "
+                 f"{self.replay}")
