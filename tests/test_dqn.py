@@ -111,3 +111,46 @@ def test_bad_input_gets_a_clear_error():
     for bad in ({"tau": 0.0}, {"gamma": 1.0}, {"hidden": ()}, {"batch_size": 1}):
         with pytest.raises(ConfigError):
             DQNConfig(**bad)
+
+
+def test_acting_in_numpy_follows_the_network_through_updates_and_loading(tmp_path):
+    """`act` reads the online net through numpy views: after training (weights and batch-norm
+    statistics moved in place) and after loading, its values equal the torch forward."""
+    from covering.nets import numpy_forward
+
+    config = DQNConfig(hidden=(16, 16), batch_norm=True, batch_size=8, train_steps=30)
+    dqn, obs = chain_dqn(config)
+    one = numpy_forward([dqn.online.scale, *dqn.online.body])
+    for row in obs[:5]:
+        np.testing.assert_allclose(one(row), dqn.values(row[None])[0], rtol=1e-5, atol=1e-6)
+    dqn.save(tmp_path / "net")
+    loaded = DoubleDQN.load(tmp_path / "net")
+    row = obs[3]
+    greedy = int(np.argmax(loaded.values(row[None])[0]))
+    assert loaded.act(row, np.array([True, True]), np.random.default_rng(0), epsilon=0.0) == greedy
+    with pytest.raises(ValueError, match=r"one observation of shape \(6,\), got \(3,\)"):
+        loaded.act(np.zeros(3), np.array([True, True]), np.random.default_rng(0))
+
+
+def test_numpy_forward_refuses_a_layer_it_cannot_run():
+    from covering.nets import numpy_forward
+
+    with pytest.raises(TypeError, match="cannot run a Tanh layer"):
+        numpy_forward([torch.nn.Tanh()])
+
+
+def test_the_high_level_updates_once_per_train_every_transitions():
+    from covering.learners.dqn import DQNHighLevel
+
+    def updates(train_every):
+        config = DQNConfig(hidden=(8,), batch_norm=False, batch_size=4, train_every=train_every)
+        high = DQNHighLevel(np.zeros(2), np.ones(2), 3, config, seed=0, capacity=50)
+        for i in range(20):
+            high.learn(np.full(2, 0.05 * i), i % 3, 1.0, 0.9, np.full(2, 0.05 * i + 0.05),
+                       np.ones(3, dtype=bool))
+        return high.dqn.updates
+
+    # updates start once the replay holds a minibatch (4 transitions)
+    assert updates(1) == 17 and updates(4) == 5
+    with pytest.raises(ConfigError, match="train_every must be at least 1"):
+        DQNConfig(train_every=0)

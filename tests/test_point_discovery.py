@@ -137,3 +137,61 @@ def test_f_columns_leave_out_time_by_default():
     assert f_columns("without-time", 7) == (0, 1, 2, 3, 4, 5)
     assert f_columns("without-time", 10) == (0, 1, 2, 3, 4, 5, 7, 8, 9)
     assert f_columns("observation", 10) is None and f_columns("position", 7) == (0, 1)
+
+
+def test_corridor_distance_and_walks_by_hand():
+    """Path distances through PointMaze's U from the start (0, 0): one cell (4) east, two, up
+    the far arm, and back west along the top to the goal (0, 8); a point in a wall has none."""
+    from covering.point_discovery import corridor_distance, farthest_along, walk_positions
+    from covering.types import Transitions
+
+    maze = LAYOUTS["maze"]
+    points = np.array([[0, 0], [4, 0], [8, 0], [8, 4], [8, 8], [0, 8], [0, 4]])
+    np.testing.assert_array_equal(corridor_distance(maze, points),
+                                  [0, 4, 8, 12, 16, 20, np.nan])
+    walks = np.full((2, 3, 2), np.nan)
+    walks[0, :, :] = [[0, 0], [4, 0], [8, 4]]
+    walks[1, :2, :] = [[0, 0], [4, 0]]
+    np.testing.assert_array_equal(farthest_along(maze, walks), [12, 4])
+    # two episodes, the second ended early: 3 steps then 1
+    obs = np.zeros((4, 7))
+    obs[:, 0] = [0, 1, 2, 5]
+    data = Transitions(obs, np.zeros((4, 2)), obs + [[1, 0, 0, 0, 0, 0, 0]],
+                       np.array([True, True, False, False]))
+    positions = walk_positions(data, 3)
+    np.testing.assert_array_equal(positions[0, :, 0], [0, 1, 2, 3])
+    np.testing.assert_array_equal(positions[1, :2, 0], [5, 6])
+    assert np.isnan(positions[1, 2:]).all()
+
+
+def test_discovered_point_options_are_cached_saved_and_refused_elsewhere(tmp_path):
+    """dco-1's option is dco-2's first: the cache computes it once, and reads back the same
+    DDPG policy and f; saved options are refused by another task."""
+    from covering.cache import DiscoveryCache
+    from covering.config import DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.io import CheckpointError
+    from covering.point_discovery import discover_point_options, point_env_name
+    from covering.saved_options import load_options, save_options
+
+    kwargs = {"discovery": PointDiscoveryConfig(episodes=2, steps=150, max_option_steps=30),
+              "eigen": EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+              "ddpg": DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
+                                 train_steps=10), "seed": 1}
+    cache = DiscoveryCache(tmp_path / "cache")
+    two = discover_point_options(2, "maze", cache=cache, **kwargs)
+    assert cache.misses == 2
+    one = discover_point_options(1, "maze", cache=cache, **kwargs)
+    assert cache.misses == 2 and cache.hits >= 1
+    plain = discover_point_options(1, "maze", **kwargs)
+    states = sample_point("maze", 2, 50, np.random.default_rng(4)).obs
+    for option in (one[0].option, plain[0].option):
+        np.testing.assert_allclose(option.policy(states), two[0].option.policy(states),
+                                   atol=1e-6)
+        np.testing.assert_array_equal(option.termination(states),
+                                      two[0].option.termination(states))
+    save_options(tmp_path / "saved", two, env=point_env_name("maze"), basis=None,
+                 policy={"learner": "ddpg", "gamma": 0.99})
+    loaded, _ = load_options(tmp_path / "saved", env="PointMaze")
+    np.testing.assert_allclose(loaded[1].policy(states), two[1].option.policy(states), atol=1e-6)
+    with pytest.raises(CheckpointError, match="holds options for 'PointMaze', not 'PointFall'"):
+        load_options(tmp_path / "saved", env=point_env_name("fall"))

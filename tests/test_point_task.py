@@ -1,6 +1,7 @@
 """The point task end to end on a tiny budget: flat, base-pretrained and dco run on a point
 task, record every episode and their options' reach, and one seed gives one result."""
 
+import numpy as np
 import pytest
 
 from covering.config import ConfigError, PointRunConfig
@@ -60,3 +61,26 @@ def test_one_seed_gives_one_result(sweep_dir, tmp_path):
 def test_bad_point_configs_are_refused(fields, match):
     with pytest.raises(ConfigError, match=match):
         PointRunConfig(**fields)
+
+
+def test_a_maze_dco_run_saves_options_and_draws_figure_4e_g(tmp_path):
+    """A PointMaze dco run saves its options and walks; the report draws Figure 4e-g from
+    them, and the experiment's option table gives the corridor distances."""
+    from covering.experiments.experiment import option_table
+    from covering.experiments.report import write_report
+    from covering.saved_options import load_options
+
+    out = tmp_path / "maze"
+    sweep = Sweep(name="point-maze-tiny", task="point", seeds=(0,),
+                  base=TINY | {"task": "maze"}, axes={"agent": AGENTS[2:]})
+    assert run_sweep(sweep, out, backend="serial", progress=False).failed == {}
+    run = load_results(out).runs[0]
+    options, meta = load_options(run["dir"] / "options", env="PointMaze")
+    assert len(options) == 2 and meta["policy"]["learner"] == "ddpg"
+    walks = np.load(run["dir"] / "figure4" / "walks_with_first_option.npy")
+    assert walks.shape == (10, TINY["discovery"]["steps"] + 1, 2)
+    metrics = run["metrics"]
+    assert 0 <= metrics["corridor_without_5"] <= 20 and 0 <= metrics["corridor_with_5"] <= 20
+    write_report(out)
+    assert (out / "plots" / "figure4_point.png").stat().st_size > 10_000
+    assert "path distance along the corridor" in option_table(out)

@@ -12,6 +12,12 @@ import torch
 from torch import nn
 
 
+def adam(parameters, lr: float) -> torch.optim.Adam:
+    """Adam with its fused CPU kernel: one call per step over all tensors, against a Python
+    loop over them (about 4x cheaper for the point tasks' 400 x 400 Q-network)."""
+    return torch.optim.Adam(parameters, lr=lr, fused=True)
+
+
 def mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int, *,
         batch_norm: bool = False) -> nn.Sequential:
     """Linear layers of widths `hidden`, each followed by (batch norm and) ReLU, then a linear
@@ -58,6 +64,39 @@ class ScaledInput(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return (obs.float() - self.centre) / self.half_width
+
+
+def numpy_forward(layers: list[nn.Module]):
+    """The network `layers` (applied in order: `ScaledInput`, `nn.Linear`, `nn.BatchNorm1d` in
+    evaluation mode, `nn.ReLU`) as a numpy function of one float32 observation, for acting:
+    a torch call costs tens of microseconds per layer, numpy a few. It reads views of the
+    layers' tensors, so in-place updates (optimiser steps, target tracking, loading a state
+    dict) show at once; it equals the torch forward up to float32 rounding."""
+    steps = []
+    for layer in layers:
+        if isinstance(layer, ScaledInput):
+            centre, half = layer.centre.numpy(), layer.half_width.numpy()
+            steps.append(lambda x, c=centre, h=half: (x - c) / h)
+        elif isinstance(layer, nn.Linear):
+            weight, bias = layer.weight.detach().numpy(), layer.bias.detach().numpy()
+            steps.append(lambda x, w=weight, b=bias: x @ w.T + b)
+        elif isinstance(layer, nn.BatchNorm1d):
+            mean, var = layer.running_mean.numpy(), layer.running_var.numpy()
+            weight, bias = layer.weight.detach().numpy(), layer.bias.detach().numpy()
+            steps.append(lambda x, m=mean, v=var, w=weight, b=bias, e=layer.eps:
+                         (x - m) / np.sqrt(v + e) * w + b)
+        elif isinstance(layer, nn.ReLU):
+            steps.append(lambda x: np.maximum(x, 0))
+        else:
+            raise TypeError(f"numpy_forward cannot run a {type(layer).__name__} layer")
+
+    def forward(obs: np.ndarray) -> np.ndarray:
+        x = np.asarray(obs, dtype=np.float32)
+        for step in steps:
+            x = step(x)
+        return x
+
+    return forward
 
 
 class TargetNetwork:

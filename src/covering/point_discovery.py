@@ -145,6 +145,46 @@ def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: in
     return ReachTrials(reached, steps, positions)
 
 
+def walk_positions(data: Transitions, steps: int) -> np.ndarray:
+    """(episodes, steps + 1, 2) the (x, y) of each episode of `sample_point` data, NaN after an
+    episode that ended early (at the goal)."""
+    from covering.options import segment_starts
+
+    starts = segment_starts(data)
+    ends = np.append(starts[1:], data.size)
+    positions = np.full((len(starts), steps + 1, 2), np.nan)
+    for i, (a, b) in enumerate(zip(starts, ends, strict=True)):
+        positions[i, 0] = data.obs[a, :2]
+        positions[i, 1:b - a + 1] = data.next_obs[a:b, :2]
+    return positions
+
+
+def corridor_distance(layout: Layout, xy: np.ndarray, per_cell: int = 4) -> np.ndarray:
+    """(N,) path distance from the start to each world point through the free space (the
+    shortest 4-neighbour path over squares of side cell_size / per_cell, start square to the
+    point's square); NaN for points in no free square (and in layouts with a chasm, which
+    `free_space_grid` refuses)."""
+    from scipy.sparse.csgraph import shortest_path
+
+    grid = free_space_grid(layout, per_cell)
+    start = square_of(layout, grid, np.zeros((1, 2)), per_cell)[0]
+    hops = shortest_path(grid.adjacency() > 0, unweighted=True, indices=start)
+    squares = square_of(layout, grid, xy, per_cell)
+    distance = np.full(len(squares), np.nan)
+    inside = squares >= 0
+    distance[inside] = hops[squares[inside]] * layout.cell_size / per_cell
+    return distance
+
+
+def farthest_along(layout: Layout, walks: np.ndarray) -> np.ndarray:
+    """(walks,) the largest `corridor_distance` each walk (walks, T, 2; NaN padded) reaches."""
+    flat = walks.reshape(-1, 2)
+    known = ~np.isnan(flat[:, 0])
+    distance = np.full(len(flat), np.nan)
+    distance[known] = corridor_distance(layout, flat[known])
+    return np.nanmax(distance.reshape(walks.shape[:2]), axis=1)
+
+
 TIME_COLUMN = 6
 """The observation's 0.001 t (`covering.envs.point.env`)."""
 
@@ -168,33 +208,73 @@ def option_learner(data: Transitions, discovery, ddpg):
                              bounds=(0.0, 1.0) if discovery.option_reward == "goal" else None)
 
 
-def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg, seed: int,
-                           observe_block: bool = False, log=None, progress: bool = False):
-    """Algorithm 1, `n_options` times, each option's data sampled with the ones before it:
-    `DiscoveredOption`s with their (oriented) f. Each option draws from its own generators,
-    so one seed gives one list."""
+def point_env_name(task: str, observe_block: bool = False) -> str:
+    """The name saved options and cache entries carry: the task, and whether its observation
+    holds the block (which changes its shape)."""
+    return f"Point{task.capitalize()}" + ("+block" if observe_block else "")
+
+
+def point_policy_record(discovery, ddpg) -> dict:
+    """How the point options' policies were learned, as saved options record it."""
+    return {"learner": "ddpg", "reward": discovery.option_reward, "gamma": ddpg.gamma,
+            "max_steps": discovery.max_option_steps or None}
+
+
+def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, seed: int,
+                       index: int, observe_block: bool = False, log=None):
+    """Algorithm 1 for option `index`, from its own generators: sample with `options`, learn
+    f, build the option with a DDPG policy."""
     from covering.eigenfunction import train_eigenfunction
     from covering.options import DiscoveredOption, build_option, segment_starts
 
+    started = time.perf_counter()
+    rng = np.random.default_rng([seed, 7, index])
+    data = sample_point(task, discovery.episodes, discovery.steps, rng, options=options,
+                        observe_block=observe_block)
+    f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)),
+                                   columns=f_columns(discovery.f_inputs, data.obs.shape[1]))
+    option, f = build_option(data, f, discovery.k, option_learner(data, discovery, ddpg),
+                             orient=discovery.orient, start_obs=data.obs[segment_starts(data)],
+                             rng=np.random.default_rng([seed, 8, index]),
+                             reward=discovery.option_reward,
+                             max_steps=discovery.max_option_steps or None)
+    seconds = time.perf_counter() - started
+    if log is not None:
+        log(f"option {index + 1}: {data.size} transitions, f in {stats['seconds']:.0f} s, "
+            f"threshold {option.threshold:.4f}, policy {option.policy.info}, {seconds:.0f} s")
+    return DiscoveredOption(option, f, data.size, seconds)
+
+
+def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg, seed: int,
+                           observe_block: bool = False, log=None, progress: bool = False,
+                           cache=None):
+    """Algorithm 1, `n_options` times, each option's data sampled with the ones before it:
+    `DiscoveredOption`s with their (oriented) f. Each option draws from its own generators,
+    so one seed gives one list, and dco-1's option is dco-3's first: with a `cache`
+    (`covering.cache.DiscoveryCache`) each option is computed once and read back after. A
+    cache key pins the task, every setting, the seed and the chain of options before."""
+    import functools
+
+    from covering.cache import option_key
+    from covering.config import to_dict
+
     log = log or (lambda message: None)
-    found = []
+    env = point_env_name(task, observe_block)
+    policy = point_policy_record(discovery, ddpg)
+    found, previous = [], None
     for i in tqdm(range(n_options), desc="discover options", unit="option",
                   disable=not progress):
-        started = time.perf_counter()
-        rng = np.random.default_rng([seed, 7, i])
-        data = sample_point(task, discovery.episodes, discovery.steps, rng,
-                            options=tuple(d.option for d in found),
-                            observe_block=observe_block)
-        f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)),
-                                       columns=f_columns(discovery.f_inputs, data.obs.shape[1]))
-        learner = option_learner(data, discovery, ddpg)
-        option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
-                                 start_obs=data.obs[segment_starts(data)],
-                                 rng=np.random.default_rng([seed, 8, i]),
-                                 reward=discovery.option_reward,
-                                 max_steps=discovery.max_option_steps or None)
-        seconds = time.perf_counter() - started
-        log(f"option {i + 1}: {data.size} transitions, f in {stats['seconds']:.0f} s, "
-            f"threshold {option.threshold:.4f}, policy {option.policy.info}, {seconds:.0f} s")
-        found.append(DiscoveredOption(option, f, data.size, seconds))
+        build = functools.partial(build_point_option, task, tuple(d.option for d in found),
+                                  discovery=discovery, eigen=eigen, ddpg=ddpg, seed=seed,
+                                  index=i, observe_block=observe_block, log=log)
+        if cache is None:
+            found.append(build())
+            continue
+        parts = {"env": env, "discovery": to_dict(discovery), "eigen": to_dict(eigen),
+                 "ddpg": to_dict(ddpg), "seed": seed, "index": i, "previous": previous}
+        misses = cache.misses
+        found.append(cache.option(parts, env, build, {"basis": None, "policy": policy}))
+        if cache.misses == misses:
+            log(f"option {i + 1}: read from the cache")
+        previous = option_key(parts)
     return found

@@ -4,8 +4,8 @@
                                      policies were learned (learner, reward, discount), and per
                                      option its threshold, k, duration cap and dataset size
     DIR/option-<i>/eigenfunction.*   f, oriented (safetensors weights + JSON)
-    DIR/option-<i>/policy.safetensors  the option policy: linear Q weights, or the Q table of a
-                                     grid of cells (`policy_kind`)
+    DIR/option-<i>/policy.safetensors  the option policy: linear Q weights, the Q table of a
+                                     grid of cells, or a DDPG actor (`policy_kind`)
 
 Loading checks the format, the package version and the environment, so options are never
 silently used where they were not made. Nothing is unpickled.
@@ -19,23 +19,25 @@ import numpy as np
 import torch
 
 import covering
-from covering.config import QConfig
+from covering.config import DDPGConfig, QConfig, from_dict, to_dict
 from covering.eigenfunction import Eigenfunction
 from covering.features import FourierBasis
 from covering.io import CheckpointError, atomic_write_json, load_tensors, read_json, save_tensors
 from covering.learners.aggregated_q import CellGreedyPolicy, GridCells
+from covering.learners.ddpg import DDPG, ActorPolicy
 from covering.learners.qlearning import LinearGreedyPolicy, LinearQ
 from covering.options import DiscoveredOption, threshold_option
 
 FORMAT = "covering/options-v2"
 
 
-def save_options(directory: str | Path, found, *, env: str, basis: FourierBasis,
+def save_options(directory: str | Path, found, *, env: str, basis: FourierBasis | None,
                  policy: dict, extra: dict | None = None) -> None:
     """Write discovered options (`covering.options.DiscoveredOption`s) to `directory`.
 
     `policy` says how the option policies were learned (learner, reward, gamma, ...): the
-    options' own settings, not the agent's."""
+    options' own settings, not the agent's. `basis` is the linear policies' Fourier basis
+    (None where the policies need none: cells, DDPG actors)."""
     directory = Path(directory)
     entries = []
     for i, d in enumerate(found):
@@ -49,11 +51,18 @@ def save_options(directory: str | Path, found, *, env: str, basis: FourierBasis,
     # options.json last: a directory without it is incomplete and is refused on load
     atomic_write_json(directory / "options.json", {
         "format": FORMAT, "version": covering.__version__, "env": env,
-        "basis": basis.to_dict(), "policy": dict(policy), "options": entries, **(extra or {})})
+        "basis": None if basis is None else basis.to_dict(), "policy": dict(policy),
+        "options": entries, **(extra or {})})
 
 
 def policy_tensors(policy) -> tuple[str, dict[str, torch.Tensor], dict]:
     """An option policy as its kind, its tensors and what else rebuilds it (JSON)."""
+    if isinstance(policy, ActorPolicy):
+        ddpg = policy.ddpg
+        low, high = (b.tolist() for b in ddpg.action_bounds)
+        return "ddpg-actor", dict(ddpg.actor.state_dict()), {
+            "ddpg": to_dict(ddpg.config), "obs_dim": ddpg.obs_dim, "action_low": low,
+            "action_high": high}
     if isinstance(policy, CellGreedyPolicy):
         cells = policy.cells
         return "cells", {"q": torch.as_tensor(policy.q)}, {
@@ -61,13 +70,27 @@ def policy_tensors(policy) -> tuple[str, dict[str, torch.Tensor], dict]:
     return "linear", {"weights": torch.as_tensor(policy.q.weights)}, {}
 
 
-def load_policy(entry: dict, tensors: dict[str, torch.Tensor], basis: FourierBasis, gamma: float):
+def load_policy(entry: dict, tensors: dict[str, torch.Tensor], basis: FourierBasis | None,
+                gamma: float):
     """The policy `policy_tensors` wrote (options saved before kinds existed are linear)."""
-    if entry.get("policy_kind", "linear") == "cells":
+    kind = entry.get("policy_kind", "linear")
+    if kind == "ddpg-actor":
+        dim = int(entry["obs_dim"])
+        ddpg = DDPG(-np.ones(dim), np.ones(dim), np.asarray(entry["action_low"]),
+                    np.asarray(entry["action_high"]), from_dict(DDPGConfig, entry["ddpg"]),
+                    generator=torch.Generator().manual_seed(0))
+        try:
+            ddpg.actor.load_state_dict(tensors)
+        except RuntimeError as err:
+            raise ValueError(str(err).splitlines()[0]) from None
+        return ActorPolicy(ddpg)
+    if kind == "cells":
         cells = entry["cells"]
         return CellGreedyPolicy(GridCells(tuple(cells["low"]), tuple(cells["high"]),
                                           tuple(int(b) for b in cells["bins"])),
                                 tensors["q"].numpy().astype(np.float64))
+    if basis is None:
+        raise ValueError("a linear option policy needs the basis, and options.json has none")
     weights = tensors["weights"]
     return LinearGreedyPolicy(LinearQ(basis, weights.shape[0], QConfig(order=basis.order,
                                                                        gamma=gamma),
@@ -94,7 +117,7 @@ def load_discovered(directory: str | Path, *, env: str) -> tuple[list[Discovered
         raise CheckpointError(f"{directory} holds options for {meta.get('env')!r}, not {env!r}: "
                               "use options discovered in this environment")
     try:
-        basis = FourierBasis.from_dict(meta["basis"])
+        basis = None if meta["basis"] is None else FourierBasis.from_dict(meta["basis"])
         gamma = float(meta["policy"]["gamma"])
         found = []
         for i, entry in enumerate(meta["options"]):

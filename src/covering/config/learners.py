@@ -89,6 +89,9 @@ class DQNConfig:
     epsilon: float = arg(0.05, "exploration rate of epsilon-greedy")
     train_steps: int = arg(20000, "updates of an offline fit (Algorithm 1, line 6)")
     huber: bool = arg(True, "Huber loss on the TD error (squared error when False)")
+    train_every: int = arg(1, "online: one update per this many stored transitions (the "
+                              "paper is silent; 1 updates at every decision, Mnih et al. "
+                              "2015 and Stable-Baselines3 use 4)")
 
     def __post_init__(self):
         require(len(self.hidden) >= 1 and all(h > 0 for h in self.hidden),
@@ -99,6 +102,7 @@ class DQNConfig:
         require(0 <= self.gamma < 1, f"gamma must be in [0, 1), got {self.gamma}")
         require(0 <= self.epsilon <= 1, f"epsilon must be in [0, 1], got {self.epsilon}")
         require(self.train_steps > 0, f"train_steps must be positive, got {self.train_steps}")
+        require(self.train_every >= 1, f"train_every must be at least 1, got {self.train_every}")
 
 
 @dataclass(frozen=True)

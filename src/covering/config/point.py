@@ -76,7 +76,11 @@ class PointRunConfig:
     max_steps: int = arg(2000, "time limit of an episode (truncation, not termination)")
     discovery: PointDiscoveryConfig = arg(PointDiscoveryConfig(), "offline discovery")
     eigen: EigenConfig = arg(EigenConfig(eta=1.0), "how f is learned (the paper: eta = 1)")
-    dqn: DQNConfig = arg(DQNConfig(), "the high level's double DQN (the paper's Appendix A.2)")
+    dqn: DQNConfig = arg(DQNConfig(train_every=4), "the high level's double DQN (the paper's "
+                                                    "Appendix A.2; one update per 4 decisions, "
+                                                    "as Mnih et al. 2015: the paper is silent, "
+                                                    "and one per decision would take 4 times "
+                                                    "the time)")
     ddpg: DDPGConfig = arg(DDPGConfig(), "the option policies' DDPG (proxy settings)")
     replay: int = arg(200_000, "transitions the high level's replay holds")
 

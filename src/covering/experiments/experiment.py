@@ -4,6 +4,9 @@ figures, and one summary beside the paper's numbers.
     pinball-offline          reduced budget (the main job, `make run`): pinball-offline-quick
     pinball-offline --full   the paper's budget: pinball-offline (Figure 3e) and pinball-k
                              (Table 1), and Figure 4a-d from the first dco-3 run
+    point-offline            reduced budget: point-offline-quick
+    point-offline --full     the paper's budget: point-offline (Figures 3f-h), and Figure
+                             4e-g from the first PointMaze dco-3 run
 """
 
 from __future__ import annotations
@@ -16,8 +19,7 @@ import numpy as np
 
 from covering.experiments.report import (
     describe,
-    first_dco_run,
-    groups,
+        groups,
     load_results,
     welch,
     write_report,
@@ -39,6 +41,7 @@ class Experiment:
 EXPERIMENTS = {
     "pinball-offline": Experiment(quick=("pinball-offline-quick",),
                                   full=("pinball-offline", "pinball-k")),
+    "point-offline": Experiment(quick=("point-offline-quick",), full=("point-offline",)),
 }
 
 
@@ -76,19 +79,20 @@ def agent_table(root: Path, baselines: tuple[str, ...] = ("flat", "base-pretrain
     """Mean return over the episodes, per agent, over the paper's 5 seeds and over all seeds:
     mean ± std [95% CI], and Welch p-values against each baseline."""
     results = load_results(root)
-    grouped = {key[0]: runs for key, runs in groups(results).items()}
+    grouped = groups(results)   # keys end with the agent; the axes before it (task) lead
     sets = _seed_sets(results)
-    present = [b for b in baselines if b in grouped]
+    present = [b for b in baselines if any(key[-1] == b for key in grouped)]
     header = ["agent"] + [f"mean return, {name}" for name, _ in sets] + [
         f"p vs {b} ({' / '.join(name for name, _ in sets)})" for b in present]
     lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
-    for agent, runs in grouped.items():
+    for key, runs in grouped.items():
         cells = [_ci(describe(_metric(runs, "mean_return", seeds)), n=True) for _, seeds in sets]
         for b in present:
-            cells.append("-" if agent == b else " / ".join(
+            baseline = grouped.get((*key[:-1], b))
+            cells.append("-" if key[-1] == b or baseline is None else " / ".join(
                 _p(_metric(runs, "mean_return", seeds),
-                   _metric(grouped[b], "mean_return", seeds)) for _, seeds in sets))
-        lines.append(f"| {agent} | " + " | ".join(cells) + " |")
+                   _metric(baseline, "mean_return", seeds)) for _, seeds in sets))
+        lines.append(f"| {', '.join(map(str, key))} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -129,12 +133,14 @@ def option_table(root: Path) -> str:
              "|---|---:|---:|---:|---:|---:|---:|"]
     near = ["| point | near goal, 5 walks without -> 5 with option 1 | 10 -> 10 | coverage, 10 "
             "walks -> 5 + 5 with option 1 | seeds |", "|---|---:|---:|---:|---:|"]
+    corridor = ["| point | path distance along the corridor, 5 walks without -> 5 with "
+                "option 1 (mean over seeds) | Welch p | seeds |", "|---|---:|---:|---:|"]
     for key, runs in groups(results).items():
         n_options = max((len(r["metrics"].get("thresholds") or []) for r in runs), default=0)
         for i in range(1, n_options + 1):
             reach = _metric(runs, f"option{i}_reach_rate", seeds)
             duration = _metric(runs, f"option{i}_mean_duration", seeds)
-            lines.append(f"| {key[0]} | {i} | "
+            lines.append(f"| {', '.join(map(str, key))} | {i} | "
                          + (f"{np.mean(reach):.2f} ({min(reach):.2f})" if reach else "-")
                          + " | " + _reached(runs, f"option{i}_reached_fraction", seeds, first5)
                          + " | " + _reached(runs, f"option{i}_reached_fraction_uncut", seeds,
@@ -146,13 +152,23 @@ def option_table(root: Path) -> str:
                 "near_goal_without_5", "near_goal_with_5", "near_goal_without_10",
                 "near_goal_with_10", "coverage_without_options", "coverage_with_first_option")}
             if m["near_goal_with_5"]:
-                near.append(f"| {key[0]} | {np.mean(m['near_goal_without_5']):.2f} -> "
+                near.append(f"| {', '.join(map(str, key))} | "
+                            f"{np.mean(m['near_goal_without_5']):.2f} -> "
                             f"{np.mean(m['near_goal_with_5']):.2f} | "
                             f"{np.mean(m['near_goal_without_10']):.2f} -> "
                             f"{np.mean(m['near_goal_with_10']):.2f} | "
                             f"{np.mean(m['coverage_without_options']):.3f} -> "
                             f"{np.mean(m['coverage_with_first_option']):.3f} | {len(runs)} |")
-    return "\n".join(lines) + "\n\n" + "\n".join(near)
+        along = {name: _metric(runs, name, seeds)
+                 for name in ("corridor_without_5", "corridor_with_5")}
+        if along["corridor_with_5"]:
+            corridor.append(f"| {', '.join(map(str, key))} | "
+                            f"{np.mean(along['corridor_without_5']):.2f} -> "
+                            f"{np.mean(along['corridor_with_5']):.2f} | "
+                            f"{_p(along['corridor_with_5'], along['corridor_without_5'])} | "
+                            f"{len(along['corridor_with_5'])} |")
+    tables = [lines, near] + ([corridor] if len(corridor) > 2 else [])
+    return "\n\n".join("\n".join(t) for t in tables if len(t) > 2 or t is lines)
 
 
 def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",
@@ -182,11 +198,10 @@ def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",
         else:
             sections += [agent_table(out / spec), "",
                          f"![learning curves]({spec}/plots/episode_return_vs_episode.png)", ""]
-            run_dir = first_dco_run(out / spec)
-            if run_dir is not None:
-                sections += [f"Figure 4 from run `{run_dir.name}`:", "",
-                             f"![figure4]({spec}/plots/figure4.png)",
-                             f"![figure4_f]({spec}/plots/figure4_f.png)", ""]
+            figures = sorted((out / spec / "plots").glob("figure4*.png"))
+            if figures:
+                sections += ["Figure 4 (from the first dco-3 run):", "",
+                             *(f"![{p.stem}]({spec}/plots/{p.name})" for p in figures), ""]
         sections += ["Options:", "", option_table(out / spec), ""]
     text = "\n".join(sections)
     path = out / f"{name}{'' if full else '-quick'}.md"

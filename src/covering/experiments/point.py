@@ -17,6 +17,7 @@ reached its termination set from the start (20 tries) and in the agent's own run
 
 from __future__ import annotations
 
+import io
 import time
 
 import gymnasium as gym
@@ -31,13 +32,63 @@ ENV_IDS = {"maze": "covering/PointMaze-v0", "push": "covering/PointPush-v0",
            "fall": "covering/PointFall-v0"}
 
 
+def point_figure4_data(task: str, options, rng: np.random.Generator, directory, *,
+                       observe_block: bool, steps: int = 2000, tries: int = 20) -> dict:
+    """The Figure 4e-g data, saved as .npy, and the numbers it gives: 10 walks of the uniform
+    random behaviour without options, 5 more with option 1 (beside the first 5 without), how
+    far along the corridor each set gets (path distance from the start; not in PointFall,
+    whose chasm cuts the free space), and each option's runs from the start."""
+    from covering.envs.point.layouts import LAYOUTS
+    from covering.io import atomic_write_bytes
+    from covering.point_discovery import (
+        farthest_along,
+        point_reach_trials,
+        sample_point,
+        walk_positions,
+    )
+
+    def walks(with_options, n):
+        data = sample_point(task, n, steps, rng, options=with_options,
+                            observe_block=observe_block)
+        return walk_positions(data, steps)
+
+    without, with_first = walks((), 10), walks(options[:1], 5)
+    arrays = {"walks_without_options": without,
+              "walks_with_first_option": np.concatenate([without[:5], with_first])}
+    summary: dict = {}
+    layout = LAYOUTS[task]
+    if "C" not in "".join(layout.rows):
+        summary["corridor_without_5"] = float(farthest_along(layout, without[:5]).mean())
+        summary["corridor_with_5"] = float(farthest_along(layout, with_first).mean())
+        summary["corridor_without_10"] = float(farthest_along(layout, without).mean())
+    for i, option in enumerate(options):
+        trials = point_reach_trials(task, option, rng, tries=tries, observe_block=observe_block)
+        arrays[f"option_{i}_tries"] = trials.positions
+        arrays[f"option_{i}_reached"] = trials.reached
+        reached = trials.steps[trials.reached]
+        summary[f"option{i + 1}_reach_rate"] = float(trials.reached.mean())
+        summary[f"option{i + 1}_reach_steps_median"] = (
+            float(np.median(reached)) if len(reached) else None)
+    if directory is not None:
+        for name, array in arrays.items():
+            buffer = io.BytesIO()
+            np.save(buffer, array, allow_pickle=False)
+            atomic_write_bytes(directory / "figure4" / f"{name}.npy", buffer.getvalue())
+    return summary
+
+
 def point_task(config: PointRunConfig, seed: int, ctx) -> dict:
     """Discover options (dco) or pretrain (base-pretrained), then learn the point task."""
     from covering.agent import HierarchicalAgent
     from covering.envs.point.env import observation_bounds
     from covering.envs.point.layouts import LAYOUTS
     from covering.learners.dqn import DQNHighLevel
-    from covering.point_discovery import discover_point_options, point_reach_trials
+    from covering.point_discovery import (
+        discover_point_options,
+        point_env_name,
+        point_policy_record,
+    )
+    from covering.saved_options import save_options
 
     layout = LAYOUTS[config.task]
     observe_block = config.observe_block and bool(layout.block_axes)
@@ -50,15 +101,17 @@ def point_task(config: PointRunConfig, seed: int, ctx) -> dict:
     if config.method == "dco":
         found = discover_point_options(config.options, config.task, discovery=config.discovery,
                                        eigen=config.eigen, ddpg=config.ddpg, seed=seed,
-                                       observe_block=observe_block, log=ctx.log)
+                                       observe_block=observe_block, log=ctx.log,
+                                       cache=ctx.cache)
         options = tuple(d.option for d in found)
-        for i, option in enumerate(options):
-            trials = point_reach_trials(config.task, option, np.random.default_rng([seed, 13, i]),
-                                        observe_block=observe_block)
-            reached = trials.steps[trials.reached]
-            summary[f"option{i + 1}_reach_rate"] = float(trials.reached.mean())
-            summary[f"option{i + 1}_reach_steps_median"] = (
-                float(np.median(reached)) if len(reached) else None)
+        if ctx.directory is not None:
+            save_options(ctx.directory / "options", found,
+                         env=point_env_name(config.task, observe_block), basis=None,
+                         policy=point_policy_record(config.discovery, config.ddpg))
+        summary.update(point_figure4_data(config.task, options,
+                                          np.random.default_rng([seed, 13]), ctx.directory,
+                                          observe_block=observe_block,
+                                          steps=config.discovery.steps))
         summary["thresholds"] = [o.threshold for o in options]
     low, high = observation_bounds(layout, observe_block, config.max_steps)
     agent = HierarchicalAgent(DQNHighLevel(low, high, len(PRIMITIVES) + len(options), config.dqn,
@@ -72,11 +125,24 @@ def point_task(config: PointRunConfig, seed: int, ctx) -> dict:
     return summary
 
 
+def point_figures(root, folder) -> list:
+    """Figure 4e-g from the first PointMaze dco-3 run of a sweep (or its first PointMaze run
+    that saved options)."""
+    from covering.experiments.point_figures import point_figure4
+    from covering.experiments.report import first_dco_run
+    from covering.io import read_json
+
+    run_dir = first_dco_run(
+        root, keep=lambda d: read_json(d / "config.json")["config"]["task"] == "maze")
+    return [] if run_dir is None else point_figure4(run_dir, folder)
+
+
 register(Task("point", PointRunConfig, point_task,
               columns=("episode", "episode_return", "steps", "goal"), key="mean_return",
-              metrics=("mean_return", "final_return", "goal_rate",
+              metrics=("mean_return", "final_return", "goal_rate", "corridor_without_5",
+                       "corridor_with_5",
                        *(f"option{i}_{k}" for i in (1, 2, 3)
                          for k in ("reach_rate", "picked", "reached_fraction",
                                    "mean_duration"))),
               timing=("seconds", "pretraining_seconds"),
-              curves=(("episode", "episode_return"),)))
+              curves=(("episode", "episode_return"),), figures=point_figures))

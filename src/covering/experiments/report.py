@@ -348,9 +348,11 @@ def write_report(root: str | Path, *, compare: str | None = None, out: str | Pat
     return text, out
 
 
-def first_dco_run(root: Path, label: str = "dco-3") -> Path | None:
-    """The lowest seed's run labelled `label`, else the first run that saved options."""
-    runs = sorted(load_results(root).runs, key=lambda r: r["seed"])
+def first_dco_run(root: Path, label: str = "dco-3", keep=None) -> Path | None:
+    """The lowest seed's run labelled `label`, else the first run that saved options, among
+    the runs `keep(run_dir)` holds true for (all by default)."""
+    runs = sorted((r for r in load_results(root).runs if keep is None or keep(r["dir"])),
+                  key=lambda r: r["seed"])
     labelled = [r for r in runs if label in [str(v) for v in r["labels"].values()]]
     with_options = [r for r in runs if (r["dir"] / "options").is_dir()]
     chosen = (labelled or with_options or [None])[0]

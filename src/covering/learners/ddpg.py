@@ -30,8 +30,10 @@ from covering.learners.offline import offline_data
 from covering.nets import (
     ScaledInput,
     TargetNetwork,
+    adam,
     load_prefixed_tensors,
     mlp,
+    numpy_forward,
     prefixed_tensors,
     reset_parameters,
 )
@@ -84,8 +86,8 @@ class DDPG:
             reset_parameters(net, generator)
         self._targets = (TargetNetwork(self.actor), TargetNetwork(self.critic))
         self.actor_target, self.critic_target = (t.net for t in self._targets)
-        self.actor_optimiser = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
-        self.critic_optimiser = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
+        self.actor_optimiser = adam(self.actor.parameters(), config.actor_lr)
+        self.critic_optimiser = adam(self.critic.parameters(), config.critic_lr)
         self.updates = 0
 
     @property
@@ -197,13 +199,23 @@ class DDPG:
 
 @dataclass(frozen=True)
 class ActorPolicy:
-    """The deterministic policy mu of a DDPG learner: a batch of observations -> actions."""
+    """The deterministic policy mu of a DDPG learner: a batch of observations -> actions. One
+    observation at a time (an option running) goes through numpy, not torch: the same
+    function up to float32 rounding, at a tenth of the cost."""
 
     ddpg: DDPG
     info: dict | None = None   # how the fit went, for logs
 
+    def __post_init__(self):
+        actor = self.ddpg.actor
+        object.__setattr__(self, "_one", numpy_forward([actor.scale, *actor.body]))
+        object.__setattr__(self, "_centre", actor.action_centre.numpy())
+        object.__setattr__(self, "_half", actor.action_half.numpy())
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs)
+        if obs.shape == (1, self.ddpg.obs_dim):
+            return (self._centre + self._half * np.tanh(self._one(obs))).astype(np.float64)
         actions = self.ddpg.actions(obs.reshape(-1, self.ddpg.obs_dim))
         return actions.reshape(*obs.shape[:-1], actions.shape[-1])
 

@@ -31,8 +31,10 @@ from covering.learners.qlearning import epsilon_greedy
 from covering.nets import (
     ScaledInput,
     TargetNetwork,
+    adam,
     load_prefixed_tensors,
     mlp,
+    numpy_forward,
     prefixed_tensors,
     reset_parameters,
 )
@@ -76,7 +78,8 @@ class DoubleDQN:
         reset_parameters(self.online, generator)
         self._target = TargetNetwork(self.online)
         self.target = self._target.net
-        self.optimiser = torch.optim.Adam(self.online.parameters(), lr=config.lr)
+        self.optimiser = adam(self.online.parameters(), config.lr)
+        self._one = numpy_forward([self.online.scale, *self.online.body])   # for acting
         self.updates = 0
 
     @property
@@ -89,7 +92,8 @@ class DoubleDQN:
         if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
             raise ValueError(f"expected observations of shape (N, {self.obs_dim}), got "
                              f"{obs.shape}")
-        self.online.eval()
+        if self.online.training:
+            self.online.eval()
         with torch.no_grad():
             return self.online(torch.as_tensor(obs)).numpy().astype(np.float64)
 
@@ -98,8 +102,11 @@ class DoubleDQN:
         """Epsilon-greedy over the available actions of one observation; ties go to a uniformly
         random one."""
         epsilon = self.config.epsilon if epsilon is None else epsilon
-        return epsilon_greedy(lambda: self.values(np.asarray(obs)[None])[0], available, rng,
-                              epsilon)
+        obs = np.asarray(obs)
+        if obs.shape != (self.obs_dim,):
+            raise ValueError(f"expected one observation of shape ({self.obs_dim},), got "
+                             f"{obs.shape}")
+        return epsilon_greedy(lambda: self._one(obs), available, rng, epsilon)
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
                discount: torch.Tensor, next_obs: torch.Tensor,
@@ -211,7 +218,8 @@ class DQNHighLevel:
     (the paper's Appendix A.2), a `covering.agent.HighLevel`. Every `learn` stores
     (s, choice, R, gamma^tau or 0 at the goal, s', the actions available in s') and, once the
     replay holds a minibatch, makes one update on a uniform draw from it (the oldest
-    transitions are overwritten past `capacity`). The minibatches come from a generator seeded
+    transitions are overwritten past `capacity`); with `config.train_every` = n, one update
+    per n stored transitions instead. The minibatches come from a generator seeded
     with `seed`, the network's initial weights too."""
 
     def __init__(self, obs_low: np.ndarray, obs_high: np.ndarray, n_actions: int,
@@ -225,6 +233,7 @@ class DQNHighLevel:
                              generator=self.generator)
         self.gamma = config.gamma
         self.capacity, self.size, self._next = capacity, 0, 0
+        self.stored = 0   # transitions stored in all (train_every counts them)
         self._obs = torch.zeros(capacity, obs_dim)
         self._next_obs = torch.zeros(capacity, obs_dim)
         self._action = torch.zeros(capacity, dtype=torch.int64)
@@ -246,7 +255,9 @@ class DQNHighLevel:
         self._next_available[i] = torch.as_tensor(next_available)
         self._next = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
-        if self.size >= self.dqn.config.batch_size:
+        self.stored += 1
+        config = self.dqn.config
+        if self.size >= config.batch_size and self.stored % config.train_every == 0:
             batch = torch.randint(self.size, (self.dqn.config.batch_size,),
                                   generator=self.generator)
             self.dqn.update(self._obs[batch], self._action[batch], self._reward[batch],
