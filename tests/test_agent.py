@@ -139,7 +139,7 @@ def test_a_double_dqn_high_level_learns_the_corridor():
     rng = np.random.default_rng(0)
     for _ in range(60):
         run_episode(env, agent, rng)
-    assert high.size == min(500, high.dqn.updates + config.batch_size - 1)
+    assert high.replay.size == min(500, high.dqn.updates + config.batch_size - 1)
     values = high.dqn.values(np.arange(5.0)[:, None])
     assert (values.argmax(axis=1) == 1).all()            # right, from every x
     greedy = run_episode(env, agent, rng, learn=False)   # epsilon still explores a little

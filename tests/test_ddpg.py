@@ -109,3 +109,43 @@ def test_bad_input_gets_a_clear_error():
                 {"batch_size": 1}, {"target_noise": -0.1}, {"critic_lr": 0.0}):
         with pytest.raises(ConfigError):
             DDPGConfig(**bad)
+
+
+class OneStepBandit:
+    """The bandit above as an environment: observe s, act, get -(a - s / 2)^2, end."""
+
+    def __init__(self):
+        import gymnasium as gym
+
+        self.observation_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+        self.action_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+        self.rng = np.random.default_rng(0)
+
+    def reset(self, seed=None):
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self.s = self.rng.uniform(-1, 1, size=1).astype(np.float32)
+        return self.s, {}
+
+    def step(self, action):
+        return self.s, float(-(action[0] - self.s[0] / 2) ** 2), True, False, {}
+
+
+def test_online_ddpg_learns_the_one_step_problem_and_is_deterministic():
+    def learn():
+        ddpg = DDPG(-np.ones(1), np.ones(1), -np.ones(1), np.ones(1), TINY,
+                    generator=torch.Generator().manual_seed(0))
+        returns = ddpg.train_online(OneStepBandit(), 1500, np.random.default_rng(1),
+                                    torch.Generator().manual_seed(2), learning_starts=200,
+                                    seed=3)
+        return ddpg, returns
+
+    ddpg, returns = learn()
+    assert len(returns) == 1500   # every step ends an episode
+    error = np.abs(ddpg.actions(STATES) - STATES / 2)
+    assert error.max() < 0.15 and error.mean() < 0.07
+    # random actions pay about -0.42 on average; the learned ones, with 0.1 noise, far less
+    assert np.mean(returns[:200]) < -0.2 and np.mean(returns[-200:]) > -0.03
+    again, returns_again = learn()
+    assert returns == returns_again
+    np.testing.assert_array_equal(ddpg.actions(STATES), again.actions(STATES))

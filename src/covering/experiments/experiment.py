@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from covering.experiments.report import (
+    axes_of,
     describe,
         groups,
     load_results,
@@ -79,17 +80,23 @@ def agent_table(root: Path, baselines: tuple[str, ...] = ("flat", "base-pretrain
     """Mean return over the episodes, per agent, over the paper's 5 seeds and over all seeds:
     mean ± std [95% CI], and Welch p-values against each baseline."""
     results = load_results(root)
-    grouped = groups(results)   # keys end with the agent; the axes before it (task) lead
+    grouped = groups(results)
+    axes = axes_of(results)
+    at = axes.index("agent") if "agent" in axes else len(axes) - 1
+
+    def with_agent(key: tuple, agent: str) -> tuple:   # the same point, another agent
+        return (*key[:at], agent, *key[at + 1:])
+
     sets = _seed_sets(results)
-    present = [b for b in baselines if any(key[-1] == b for key in grouped)]
+    present = [b for b in baselines if any(key[at] == b for key in grouped)]
     header = ["agent"] + [f"mean return, {name}" for name, _ in sets] + [
         f"p vs {b} ({' / '.join(name for name, _ in sets)})" for b in present]
     lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
     for key, runs in grouped.items():
         cells = [_ci(describe(_metric(runs, "mean_return", seeds)), n=True) for _, seeds in sets]
         for b in present:
-            baseline = grouped.get((*key[:-1], b))
-            cells.append("-" if key[-1] == b or baseline is None else " / ".join(
+            baseline = grouped.get(with_agent(key, b))
+            cells.append("-" if key[at] == b or baseline is None else " / ".join(
                 _p(_metric(runs, "mean_return", seeds),
                    _metric(baseline, "mean_return", seeds)) for _, seeds in sets))
         lines.append(f"| {', '.join(map(str, key))} | " + " | ".join(cells) + " |")

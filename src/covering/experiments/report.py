@@ -97,7 +97,7 @@ def welch(a, b) -> tuple[float, float]:
 
 # -- grouping ----------------------------------------------------------------------------------
 
-def _axes(results: Results) -> list[str]:
+def axes_of(results: Results) -> list[str]:
     return list(results.sweep.get("axis_order", results.sweep["axes"]))
 
 
@@ -107,7 +107,7 @@ def _values(values: list) -> list:
 
 def groups(results: Results) -> dict[tuple, list[dict]]:
     """Complete runs by their point on the axes, in the order the spec lists the values."""
-    axes = _axes(results)
+    axes = axes_of(results)
     order = {a: [str(v["label"] if isinstance(v, dict) else v) for v in results.sweep["axes"][a]]
              for a in axes}
     grouped: dict[tuple, list[dict]] = {}
@@ -123,7 +123,7 @@ def parse_compare(compare: str | None, results: Results) -> tuple[str, str] | No
     """AXIS:BASELINE checked against the sweep; the baseline is returned as the axis spells it."""
     if not compare:
         return None
-    axes = _axes(results)
+    axes = axes_of(results)
     axis = next((a for a in sorted(axes, key=len, reverse=True)
                  if compare.startswith(a + ":")), None)
     if axis is None:
@@ -147,7 +147,7 @@ def _fmt(x) -> str:
 
 
 def _metric_table(results: Results, section: str, metric: str) -> str:
-    axes = _axes(results)
+    axes = axes_of(results)
     head = "| " + " | ".join([*axes, "mean", "std", "95% CI", "n"]) + " |"
     lines = [head, "|" + "---|" * len(axes) + "---:|---:|---:|---:|"]
     for key, runs in groups(results).items():
@@ -178,7 +178,7 @@ def _metric_names(results: Results, section: str) -> list[str]:
 
 
 def _welch_table(results: Results, axis: str, baseline: str) -> str:
-    axes = _axes(results)
+    axes = axes_of(results)
     others = [a for a in axes if a != axis]
     metrics = _metric_names(results, "metrics")
     lines = ["| " + " | ".join([*others, axis, "metric", "mean - baseline", "t", "p", "n"])
@@ -211,7 +211,7 @@ def markdown(results: Results, *, compare: tuple[str, str] | None = None,
     n_total = len(sweep["runs"])
     out = [f"# {sweep['name']}", "",
            f"Task `{sweep['task']}`; axes: "
-           + (", ".join(f"`{a}` in {_values(sweep['axes'][a])}" for a in _axes(results))
+           + (", ".join(f"`{a}` in {_values(sweep['axes'][a])}" for a in axes_of(results))
               or "none")
            + f"; seeds {sweep['seeds']}.",
            f"{len(results.runs)} of {n_total} runs complete, {len(results.failed)} failed, "
@@ -276,7 +276,7 @@ def plot_curves(results: Results, curves: list[tuple[str, str]], folder: Path, *
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    axes = _axes(results)
+    axes = axes_of(results)
     line_axis = compare[0] if compare else None
     panel_axes = [a for a in axes if a != line_axis] if line_axis else []
     grouped = groups(results)

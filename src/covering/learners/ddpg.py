@@ -27,6 +27,7 @@ from torch import nn
 from covering.config import DDPGConfig, from_dict, to_dict
 from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
 from covering.learners.offline import offline_data
+from covering.learners.replay import Replay
 from covering.nets import (
     ScaledInput,
     TargetNetwork,
@@ -163,6 +164,37 @@ class DDPG:
         steps = self.config.train_steps if steps is None else steps
         return [self.update(*batch, generator, bounds=bounds)[0]
                 for batch in data.minibatches(self.config.batch_size, steps, generator)]
+
+    def train_online(self, env, steps: int, rng: np.random.Generator,
+                     generator: torch.Generator, *, learning_starts: int = 1000,
+                     capacity: int = 200_000, seed: int | None = None) -> list[float]:
+        """Learn in `env` for `steps` steps: uniformly random actions for the first
+        `learning_starts`, then `act` (mu plus exploration noise); after that, one update per
+        step on a minibatch from a replay of the last `capacity` transitions. A terminal next
+        state does not bootstrap; a time limit does. Returns each finished episode's return."""
+        dim, low_high = self.obs_dim, [b.numpy() for b in self.action_bounds]
+        replay = Replay(capacity, {"obs": ((dim,), torch.float32),
+                                   "action": ((len(low_high[0]),), torch.float32),
+                                   "reward": ((), torch.float32), "discount": ((), torch.float32),
+                                   "next_obs": ((dim,), torch.float32)})
+        returns, episode_return = [], 0.0
+        obs, _ = env.reset(seed=seed)
+        for t in range(steps):
+            action = (rng.uniform(*low_high) if t < learning_starts else self.act(obs, rng))
+            next_obs, reward, terminated, truncated, _ = env.step(action.astype(np.float32))
+            replay.add(obs=obs, action=action, reward=reward, next_obs=next_obs,
+                       discount=0.0 if terminated else self.config.gamma)
+            episode_return += float(reward)
+            obs = next_obs
+            if terminated or truncated:
+                returns.append(episode_return)
+                episode_return = 0.0
+                obs, _ = env.reset()
+            if t >= learning_starts and replay.size >= self.config.batch_size:
+                batch = replay.sample(self.config.batch_size, generator)
+                self.update(batch["obs"], batch["action"], batch["reward"], batch["discount"],
+                            batch["next_obs"], generator)
+        return returns
 
     # --- files: safetensors weights + JSON, written atomically; nothing is unpickled ---------
 

@@ -28,6 +28,7 @@ from covering.config import DQNConfig, from_dict, to_dict
 from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
 from covering.learners.offline import offline_data
 from covering.learners.qlearning import epsilon_greedy
+from covering.learners.replay import Replay
 from covering.nets import (
     ScaledInput,
     TargetNetwork,
@@ -232,14 +233,11 @@ class DQNHighLevel:
         self.dqn = DoubleDQN(obs_dim, n_actions, config, obs_low=obs_low, obs_high=obs_high,
                              generator=self.generator)
         self.gamma = config.gamma
-        self.capacity, self.size, self._next = capacity, 0, 0
-        self.stored = 0   # transitions stored in all (train_every counts them)
-        self._obs = torch.zeros(capacity, obs_dim)
-        self._next_obs = torch.zeros(capacity, obs_dim)
-        self._action = torch.zeros(capacity, dtype=torch.int64)
-        self._reward = torch.zeros(capacity)
-        self._discount = torch.zeros(capacity)
-        self._next_available = torch.zeros(capacity, n_actions, dtype=torch.bool)
+        self.replay = Replay(capacity, {
+            "obs": ((obs_dim,), torch.float32), "action": ((), torch.int64),
+            "reward": ((), torch.float32), "discount": ((), torch.float32),
+            "next_obs": ((obs_dim,), torch.float32),
+            "next_available": ((n_actions,), torch.bool)})
 
     def features(self, obs: np.ndarray) -> np.ndarray:
         return np.asarray(obs, dtype=np.float32)
@@ -248,18 +246,8 @@ class DQNHighLevel:
         return self.dqn.act(features, available, rng)
 
     def learn(self, features, choice, discounted, discount, next_features, next_available):
-        i = self._next
-        self._obs[i] = torch.as_tensor(features)
-        self._next_obs[i] = torch.as_tensor(next_features)
-        self._action[i], self._reward[i], self._discount[i] = choice, discounted, discount
-        self._next_available[i] = torch.as_tensor(next_available)
-        self._next = (i + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
-        self.stored += 1
-        config = self.dqn.config
-        if self.size >= config.batch_size and self.stored % config.train_every == 0:
-            batch = torch.randint(self.size, (self.dqn.config.batch_size,),
-                                  generator=self.generator)
-            self.dqn.update(self._obs[batch], self._action[batch], self._reward[batch],
-                            self._discount[batch], self._next_obs[batch],
-                            self._next_available[batch])
+        replay, config = self.replay, self.dqn.config
+        replay.add(obs=features, action=choice, reward=discounted, discount=discount,
+                   next_obs=next_features, next_available=next_available)
+        if replay.size >= config.batch_size and replay.stored % config.train_every == 0:
+            self.dqn.update(**replay.sample(config.batch_size, self.generator))

@@ -1,0 +1,33 @@
+"""A replay of transitions for the deep learners online: fixed-size tensors, the oldest
+overwritten first, uniform minibatches from an explicit generator."""
+
+from __future__ import annotations
+
+import torch
+
+
+class Replay:
+    """`capacity` rows of named fields, each a tensor of the given shape and dtype per row
+    (e.g. {"obs": ((3,), torch.float32), "action": ((), torch.int64)})."""
+
+    def __init__(self, capacity: int, fields: dict[str, tuple[tuple[int, ...], torch.dtype]]):
+        if capacity < 1:
+            raise ValueError(f"a replay needs capacity >= 1, got {capacity}")
+        self.capacity, self.size, self._next = capacity, 0, 0
+        self.stored = 0   # rows added in all, overwritten ones included
+        self._tensors = {name: torch.zeros((capacity, *shape), dtype=dtype)
+                         for name, (shape, dtype) in fields.items()}
+
+    def add(self, **row) -> None:
+        """Store one row (every field, as numbers or arrays)."""
+        i = self._next
+        for name, tensor in self._tensors.items():
+            tensor[i] = torch.as_tensor(row[name])
+        self._next = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+        self.stored += 1
+
+    def sample(self, batch_size: int, generator: torch.Generator) -> dict[str, torch.Tensor]:
+        """A minibatch drawn uniformly with replacement from the rows held."""
+        i = torch.randint(self.size, (batch_size,), generator=generator)
+        return {name: tensor[i] for name, tensor in self._tensors.items()}
