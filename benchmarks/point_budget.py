@@ -40,16 +40,19 @@ torch.set_num_threads(1)
 SWEEP_DECISIONS = 15 * (200_000 + 1_400_000 + 3 * 200_000)   # 3 tasks x 5 seeds, at most
 
 
-def per_call_ms(call, n: int) -> float:
-    """Milliseconds per call, the best of 3 runs of n calls."""
-    call()
-    best = np.inf
-    for _ in range(3):
-        started = time.perf_counter()
-        for _ in range(n):
-            call()
-        best = min(best, (time.perf_counter() - started) / n)
-    return 1e3 * best
+def per_call_ms(*calls, n: int, rounds: int = 5) -> list[float]:
+    """Milliseconds per call of each of `calls`, the best of `rounds` runs of n calls, the
+    calls taking turns round by round (so a machine's load falls on them alike)."""
+    best = [np.inf] * len(calls)
+    for call in calls:
+        call()
+    for _ in range(rounds):
+        for i, call in enumerate(calls):
+            started = time.perf_counter()
+            for _ in range(n):
+                call()
+            best[i] = min(best[i], (time.perf_counter() - started) / n)
+    return [1e3 * b for b in best]
 
 
 def high_level(fused: bool) -> DQNHighLevel:
@@ -73,28 +76,26 @@ def main() -> None:
     args = parser.parse_args()
     n, rng = args.n, np.random.default_rng(1)
     results = {}
-    for fused in (False, True):
-        level = high_level(fused)
-        batch = level.replay.sample(64, level.generator)
-        results[f"update, {'fused Adam' if fused else 'Adam loop'}"] = per_call_ms(
-            lambda level=level, batch=batch: level.dqn.update(**batch), n)
+    levels = [high_level(fused) for fused in (False, True)]
+    batches = [level.replay.sample(64, level.generator) for level in levels]
+    results["update, Adam loop"], results["update, fused Adam"] = per_call_ms(
+        *(lambda level=level, batch=batch: level.dqn.update(**batch)
+          for level, batch in zip(levels, batches, strict=True)), n=n)
+    level = levels[1]
     obs = np.asarray(level.replay.sample(1, level.generator)["obs"][0].numpy())
     available = np.ones(9, dtype=bool)
-    results["act, torch"] = per_call_ms(
-        lambda: int(np.argmax(level.dqn.values(obs[None])[0])), 10 * n)
-    results["act, numpy"] = per_call_ms(lambda: level.act(obs, available, rng), 10 * n)
+    results["act, torch"], results["act, numpy"] = per_call_ms(
+        lambda: int(np.argmax(level.dqn.values(obs[None])[0])),
+        lambda: level.act(obs, available, rng), n=10 * n)
     low, high = observation_bounds(LAYOUTS["maze"], False, 2000)
     ddpg = DDPG(low, high, ACTION_LOW, ACTION_HIGH, DDPGConfig(),
                 generator=torch.Generator().manual_seed(0))
     policy, one = ActorPolicy(ddpg), obs[None].astype(np.float64)
-    results["option policy, torch"] = per_call_ms(lambda: ddpg.actions(one), 10 * n)
-    results["option policy, numpy"] = per_call_ms(lambda: policy(one), 10 * n)
-    b = {k: v[:100] for k, v in level.replay.sample(100, level.generator).items()}
+    results["option policy, torch"], results["option policy, numpy"] = per_call_ms(
+        lambda: ddpg.actions(one), lambda: policy(one), n=10 * n)
+    b = level.replay.sample(100, level.generator)
     actions = torch.as_tensor(rng.uniform(ACTION_LOW, ACTION_HIGH, (100, 2)), dtype=torch.float32)
     generator = torch.Generator().manual_seed(0)
-    results["DDPG update"] = per_call_ms(
-        lambda: ddpg.update(b["obs"], actions, b["reward"], b["discount"], b["next_obs"],
-                            generator, bounds=(0.0, 1.0)), n)
     env = PointEnv("maze")
     env.reset(seed=0)
     steps = rng.uniform(ACTION_LOW, ACTION_HIGH, (10 * n, 2))
@@ -106,7 +107,10 @@ def main() -> None:
         if terminated:
             env.reset()
 
-    results["env step"] = per_call_ms(step, 10 * n)
+    results["DDPG update"], = per_call_ms(
+        lambda: ddpg.update(b["obs"], actions, b["reward"], b["discount"], b["next_obs"],
+                            generator, bounds=(0.0, 1.0)), n=n)
+    results["env step"], = per_call_ms(step, n=10 * n)
     lines = ["| call | ms per call | against the one it replaced |", "|---|---:|---:|"]
     pairs = {"update, fused Adam": "update, Adam loop", "act, numpy": "act, torch",
              "option policy, numpy": "option policy, torch"}

@@ -149,3 +149,15 @@ def test_online_ddpg_learns_the_one_step_problem_and_is_deterministic():
     again, returns_again = learn()
     assert returns == returns_again
     np.testing.assert_array_equal(ddpg.actions(STATES), again.actions(STATES))
+
+
+def test_the_actor_policy_on_one_observation_equals_the_batch_forward():
+    """An option running asks for one action at a time, through numpy: the same actions as
+    the torch forward over a batch, up to float32 rounding, and in the bounds."""
+    from covering.learners.ddpg import ActorPolicy
+
+    ddpg, _ = bandit(steps=200)
+    policy = ActorPolicy(ddpg)
+    one_by_one = np.concatenate([policy(s[None]) for s in STATES])
+    np.testing.assert_allclose(one_by_one, policy(STATES), atol=1e-6)
+    assert one_by_one.shape == (len(STATES), 1) and np.abs(one_by_one).max() <= 1

@@ -207,7 +207,8 @@ def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",
                          f"![learning curves]({spec}/plots/episode_return_vs_episode.png)", ""]
             figures = sorted((out / spec / "plots").glob("figure4*.png"))
             if figures:
-                sections += ["Figure 4 (from the first dco-3 run):", "",
+                sections += ["Figure 4 (from the first dco-3 run; in the point tasks, the first "
+                             "PointMaze one):", "",
                              *(f"![{p.stem}]({spec}/plots/{p.name})" for p in figures), ""]
         sections += ["Options:", "", option_table(out / spec), ""]
     text = "\n".join(sections)
