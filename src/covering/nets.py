@@ -71,7 +71,8 @@ def numpy_forward(layers: list[nn.Module]):
     evaluation mode, `nn.ReLU`) as a numpy function of one float32 observation, for acting:
     a torch call costs tens of microseconds per layer, numpy a few. It reads views of the
     layers' tensors, so in-place updates (optimiser steps, target tracking, loading a state
-    dict) show at once; it equals the torch forward up to float32 rounding."""
+    dict) show at once; it equals the torch forward up to float32 rounding. The views belong
+    to these layers: a deep copy or an unpickled copy of the network needs its own."""
     steps = []
     for layer in layers:
         if isinstance(layer, ScaledInput):

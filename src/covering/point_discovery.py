@@ -162,8 +162,8 @@ def walk_positions(data: Transitions, steps: int) -> np.ndarray:
 def corridor_distance(layout: Layout, xy: np.ndarray, per_cell: int = 4) -> np.ndarray:
     """(N,) path distance from the start to each world point through the free space (the
     shortest 4-neighbour path over squares of side cell_size / per_cell, start square to the
-    point's square); NaN for points in no free square (and in layouts with a chasm, which
-    `free_space_grid` refuses)."""
+    point's square); NaN for points in no free square, inf for a square the start cannot
+    reach. A layout with a chasm has no such distance (`free_space_grid` refuses it)."""
     from scipy.sparse.csgraph import shortest_path
 
     grid = free_space_grid(layout, per_cell)

@@ -76,6 +76,16 @@ def _p(a: list, b: list) -> str:
     return "-" if p != p else f"{p:.3g}"
 
 
+def _paired_p(a: list, b: list) -> str:
+    """The paired t-test's p-value over seeds (each seed gives both numbers)."""
+    from scipy.stats import ttest_rel
+
+    if len(a) < 2 or len(a) != len(b):
+        return "-"
+    p = float(ttest_rel(a, b).pvalue)
+    return "-" if p != p else f"{p:.3g}"
+
+
 def agent_table(root: Path, baselines: tuple[str, ...] = ("flat", "base-pretrained")) -> str:
     """Mean return over the episodes, per agent, over the paper's 5 seeds and over all seeds:
     mean ± std [95% CI], and Welch p-values against each baseline."""
@@ -141,7 +151,7 @@ def option_table(root: Path) -> str:
     near = ["| point | near goal, 5 walks without -> 5 with option 1 | 10 -> 10 | coverage, 10 "
             "walks -> 5 + 5 with option 1 | seeds |", "|---|---:|---:|---:|---:|"]
     corridor = ["| point | path distance along the corridor, 5 walks without -> 5 with "
-                "option 1 (mean over seeds) | Welch p | seeds |", "|---|---:|---:|---:|"]
+                "option 1 (mean over seeds) | paired t-test p | seeds |", "|---|---:|---:|---:|"]
     for key, runs in groups(results).items():
         n_options = max((len(r["metrics"].get("thresholds") or []) for r in runs), default=0)
         for i in range(1, n_options + 1):
@@ -172,7 +182,7 @@ def option_table(root: Path) -> str:
             corridor.append(f"| {', '.join(map(str, key))} | "
                             f"{np.mean(along['corridor_without_5']):.2f} -> "
                             f"{np.mean(along['corridor_with_5']):.2f} | "
-                            f"{_p(along['corridor_with_5'], along['corridor_without_5'])} | "
+                            f"{_paired_p(along['corridor_with_5'], along['corridor_without_5'])} | "
                             f"{len(along['corridor_with_5'])} |")
     tables = [lines, near] + ([corridor] if len(corridor) > 2 else [])
     return "\n\n".join("\n".join(t) for t in tables if len(t) > 2 or t is lines)
