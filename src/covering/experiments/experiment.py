@@ -144,10 +144,11 @@ def option_table(root: Path) -> str:
     results = load_results(root)
     seeds = set(results.sweep["seeds"])
     first5 = set(list(results.sweep["seeds"])[:PAPER_BUDGET])
-    lines = ["| point | option | reach from start: mean (lowest seed) | reached in the agent's "
+    lines = ["| point | option | reach from start: mean (lowest seed) | steps to the set from "
+             "the start (median over seeds of each seed's median) | reached in the agent's "
              "runs: mean (seeds >= 0.8 of the first 5) | the same, of the runs not cut short by "
              "the goal or the time limit | mean duration | seeds |",
-             "|---|---:|---:|---:|---:|---:|---:|"]
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
     near = ["| point | near goal, 5 walks without -> 5 with option 1 | 10 -> 10 | coverage, 10 "
             "walks -> 5 + 5 with option 1 | seeds |", "|---|---:|---:|---:|---:|"]
     corridor = ["| point | path distance along the corridor, 5 walks without -> 5 with "
@@ -157,8 +158,10 @@ def option_table(root: Path) -> str:
         for i in range(1, n_options + 1):
             reach = _metric(runs, f"option{i}_reach_rate", seeds)
             duration = _metric(runs, f"option{i}_mean_duration", seeds)
+            to_set = _metric(runs, f"option{i}_reach_steps_median", seeds)
             lines.append(f"| {', '.join(map(str, key))} | {i} | "
                          + (f"{np.mean(reach):.2f} ({min(reach):.2f})" if reach else "-")
+                         + " | " + (f"{np.median(to_set):.0f}" if to_set else "-")
                          + " | " + _reached(runs, f"option{i}_reached_fraction", seeds, first5)
                          + " | " + _reached(runs, f"option{i}_reached_fraction_uncut", seeds,
                                             first5)
