@@ -1,0 +1,82 @@
+"""What f finds in PointFall, and what Algorithm 1's termination set holds.
+
+For each seed: the first option's discovery data exactly as `discover_point_options` samples
+it (200 episodes of 2000 uniformly random steps from the start, generator [seed, 7, 0]), f
+learned with the point task's settings (GDO, eta 1, the observation without time), oriented
+away from the start, and the set below its k-th percentile. Printed per seed: how many states
+(and episodes) have the block dropped into the chasm, f there and elsewhere, the threshold,
+and what the set is made of.
+
+    python benchmarks/point_fall_f.py --seeds 0 1 [--k 10] [--json] [--out FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from common import report  # noqa: E402
+
+from covering.config import PointRunConfig  # noqa: E402
+from covering.eigenfunction import train_eigenfunction  # noqa: E402
+from covering.envs.point.layouts import LAYOUTS  # noqa: E402
+from covering.options import needs_flip, percentile_threshold, segment_starts  # noqa: E402
+from covering.point_discovery import f_columns, sample_point  # noqa: E402
+
+BLOCK_Z = 9          # the block's height in PointFall's observation with the block
+DROPPED_BELOW = 2.0  # resting on the platform its centre is at 3, dropped at 1
+
+
+def one_seed(seed: int, k: float) -> dict:
+    config = PointRunConfig(task="fall")
+    discovery = config.discovery
+    rng = np.random.default_rng([seed, 7, 0])
+    data = sample_point("fall", discovery.episodes, discovery.steps, rng, observe_block=True)
+    f, _ = train_eigenfunction(data, config.eigen, seed=int(rng.integers(2**31)),
+                               columns=f_columns(discovery.f_inputs, data.obs.shape[1]))
+    values = f(data.obs)
+    if needs_flip(values, f(data.obs[segment_starts(data)])):
+        values = -values
+    threshold = percentile_threshold(values, k)
+    in_set = values < threshold
+    dropped = data.obs[:, BLOCK_Z] < DROPPED_BELOW
+    layout = LAYOUTS["fall"]
+    in_chasm = np.array([layout.rows[i][j] == "C" for i, j in layout.cell_of(data.obs[:, :2])])
+    episode = np.cumsum(np.r_[True, ~data.continues[:-1]])
+    return {"states": int(data.size), "dropped_states": int(dropped.sum()),
+            "dropped_episodes": len(set(episode[dropped].tolist())),
+            "f_dropped_median": float(np.median(values[dropped])) if dropped.any() else None,
+            "f_elsewhere_median": float(np.median(values[~dropped])),
+            "threshold": float(threshold), "set_share": float(in_set.mean()),
+            "set_dropped_share": float(dropped[in_set].mean()) if in_set.any() else None,
+            "set_in_chasm_share": float(in_chasm[in_set].mean()) if in_set.any() else None,
+            "starts_in_set": float(np.mean(values[segment_starts(data)] < threshold))}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--k", type=float, default=10.0)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args()
+    results = {str(seed): one_seed(seed, args.k) for seed in args.seeds}
+    lines = ["| seed | block dropped: states (episodes) | f there | f elsewhere | threshold | "
+             "set share | of it, block dropped | of it, robot in the chasm | starts in the set |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for seed, r in results.items():
+        def fmt(x, spec=".3g"):
+            return "-" if x is None else format(x, spec)
+        lines.append(f"| {seed} | {r['dropped_states']} ({r['dropped_episodes']}) | "
+                     f"{fmt(r['f_dropped_median'])} | {fmt(r['f_elsewhere_median'])} | "
+                     f"{fmt(r['threshold'])} | {r['set_share']:.3f} | "
+                     f"{fmt(r['set_dropped_share'], '.3f')} | "
+                     f"{fmt(r['set_in_chasm_share'], '.3f')} | {r['starts_in_set']:.2f} |")
+    report(args.out, args.json, results, {"k": args.k, "seeds": args.seeds}, "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
