@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -147,6 +148,8 @@ def main() -> None:
                 started = time.perf_counter()
                 scores.append(train(seed))
                 seconds.append(time.perf_counter() - started)
+                print(f"{env_id} {learner} seed {seed}: {scores[-1]:.0f} in {seconds[-1]:.0f} s",
+                      file=sys.stderr, flush=True)   # progress: each run takes minutes
             results.setdefault(name, {})[learner] = {"returns": scores, "seconds": seconds}
             lines.append(f"| {env_id} | {learner} | {', '.join(f'{s:.0f}' for s in scores)} | "
                          f"{np.mean(scores):.0f} | {np.mean(seconds):.0f} |")
