@@ -11,12 +11,14 @@ With --fit, also the fix the first table points to, tried on option 1: the set c
 largest gap in f within its lowest k% (in PointFall, the states after the block dropped), the
 DDPG option policy fitted to it as a dco run fits it, and 20 runs from the start.
 
-    python benchmarks/point_fall_f.py --seeds 0 1 [--k 10] [--fit] [--json] [--out FILE]
+    python benchmarks/point_fall_f.py --seeds 0 1 [--k 10] [--fit] [--episodes N] [--json]
+                                      [--out FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -63,8 +65,11 @@ def fit_gap_option(data, f, k: float, seed: int, config) -> dict:
             "gap_fell_or_stuck_median_steps": float(np.median(trials.steps))}
 
 
-def one_seed(seed: int, k: float, fit: bool = False) -> dict:
+def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None) -> dict:
     config = PointRunConfig(task="fall")
+    if episodes is not None:
+        config = dataclasses.replace(config, discovery=dataclasses.replace(
+            config.discovery, episodes=episodes))
     discovery = config.discovery
     rng = np.random.default_rng([seed, 7, 0])
     data = sample_point("fall", discovery.episodes, discovery.steps, rng, observe_block=True)
@@ -95,10 +100,12 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--k", type=float, default=10.0)
     parser.add_argument("--fit", action="store_true", help="also fit option 1 on the gap set")
+    parser.add_argument("--episodes", type=int, default=None,
+                        help="discovery episodes (default: the point task's, 200)")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
-    results = {str(seed): one_seed(seed, args.k, args.fit) for seed in args.seeds}
+    results = {str(seed): one_seed(seed, args.k, args.fit, args.episodes) for seed in args.seeds}
     lines = ["| seed | block dropped: states (episodes) | f there | f elsewhere | threshold | "
              "set share | of it, block dropped | of it, robot in the chasm | starts in the set |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -116,7 +123,8 @@ def main() -> None:
         lines += [f"| {seed} | {r['gap_k']:.3f} | {r['gap_set_share']:.4f} | "
                   f"{r['gap_reach_rate']:.2f} | {r['gap_fell_or_stuck_median_steps']:.0f} |"
                   for seed, r in results.items()]
-    report(args.out, args.json, results, {"k": args.k, "seeds": args.seeds, "fit": args.fit},
+    report(args.out, args.json, results, {"k": args.k, "seeds": args.seeds, "fit": args.fit,
+                                          "episodes": args.episodes or 200},
            "\n".join(lines))
 
 
