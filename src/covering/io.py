@@ -38,6 +38,18 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         raise
 
 
+
+def save_arrays(directory: str | Path, arrays: dict) -> None:
+    """Each array as `directory/<name>.npy`, written atomically, without pickles."""
+    import io
+
+    import numpy as np
+
+    for name, array in arrays.items():
+        buffer = io.BytesIO()
+        np.save(buffer, array, allow_pickle=False)
+        atomic_write_bytes(Path(directory) / f"{name}.npy", buffer.getvalue())
+
 def atomic_write_text(path: str | Path, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 

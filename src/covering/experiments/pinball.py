@@ -16,7 +16,6 @@ options are read from, and written to, the run's discovery cache (`ctx.cache`) w
 
 from __future__ import annotations
 
-import io
 import time
 
 import gymnasium as gym
@@ -32,7 +31,7 @@ def figure4_data(config, options, rng: np.random.Generator, directory, length: i
     """The Figure 4a-d data, saved as .npy, and the numbers it gives: coverage, the shares near
     the goal without and with option 1, and each option's reach rate from the start."""
     from covering.discovery import sample_pinball, visited_fraction
-    from covering.io import atomic_write_bytes
+    from covering.io import save_arrays
     from covering.option_diagnostics import near_goal_share, reach_trials
 
     without = sample_pinball(config, (), 10, length, rng)[1]
@@ -54,10 +53,7 @@ def figure4_data(config, options, rng: np.random.Generator, directory, length: i
         summary[f"option{i + 1}_reach_rate"] = float(trials.reached.mean())
         summary[f"option{i + 1}_reach_steps_median"] = float(
             np.median(trials.steps[trials.reached])) if trials.reached.any() else None
-    for name, array in arrays.items():
-        buffer = io.BytesIO()
-        np.save(buffer, array, allow_pickle=False)
-        atomic_write_bytes(directory / "figure4" / f"{name}.npy", buffer.getvalue())
+    save_arrays(directory / "figure4", arrays)
     return summary
 
 

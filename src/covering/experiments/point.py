@@ -17,7 +17,6 @@ reached its termination set from the start (20 tries) and in the agent's own run
 
 from __future__ import annotations
 
-import io
 import time
 
 import gymnasium as gym
@@ -39,7 +38,7 @@ def point_figure4_data(task: str, options, rng: np.random.Generator, directory, 
     far along the corridor each set gets (path distance from the start; not in PointFall,
     whose chasm cuts the free space), and each option's runs from the start."""
     from covering.envs.point.layouts import LAYOUTS
-    from covering.io import atomic_write_bytes
+    from covering.io import save_arrays
     from covering.point_discovery import (
         farthest_along,
         point_reach_trials,
@@ -70,10 +69,7 @@ def point_figure4_data(task: str, options, rng: np.random.Generator, directory, 
         summary[f"option{i + 1}_reach_steps_median"] = (
             float(np.median(reached)) if len(reached) else None)
     if directory is not None:
-        for name, array in arrays.items():
-            buffer = io.BytesIO()
-            np.save(buffer, array, allow_pickle=False)
-            atomic_write_bytes(directory / "figure4" / f"{name}.npy", buffer.getvalue())
+        save_arrays(directory / "figure4", arrays)
     return summary
 
 
