@@ -31,6 +31,18 @@ def report(out: str | None, as_json: bool, results: dict, meta: dict, table: str
     print(json.dumps({"results": results, "meta": meta}, indent=2) if as_json else table)
 
 
+def parse_ddpg_variant(text: str) -> tuple[float, int]:
+    """A DDPG setting on the command line: 'tau:updates', e.g. '0.005:20000'."""
+    import argparse
+
+    try:
+        tau, updates = text.split(":")
+        return float(tau), int(updates)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a DDPG variant is tau:updates, e.g. 0.005:20000, "
+                                         f"got {text!r}") from None
+
+
 def option_inputs(seed: int, index: int, discovery, *, cache=None, eigen=None, q=None,
                   config: str = "pinball_medium_gp1"):
     """The data and f that Pinball discovery builds for option `index` (0-based) of `seed`: the

@@ -7,11 +7,15 @@ away from the start, and the set below its k-th percentile. Printed per seed: ho
 (and episodes) have the block dropped into the chasm, f there and elsewhere, the threshold,
 and what the set is made of.
 
-With --fit, also the fix the first table points to, tried on option 1: the set cut at the
-largest gap in f within its lowest k% (in PointFall, the states after the block dropped), the
-DDPG option policy fitted to it as a dco run fits it, and 20 runs from the start.
+With --fit, also the fix the first table points to, tried on option 1: a set that holds the
+states after the block dropped instead of Algorithm 1's lowest k%, the DDPG option policy
+fitted to it as a dco run fits it, and 20 runs from the start. `--cut gap` cuts at the
+largest gap in f within its lowest k% (right while f is an indicator); `--cut sd` keeps the
+states more than 3 standard deviations of f below its mean (f's tail, which holds the dropped
+states also when f is graded). `--variants` fits once per DDPG setting given as tau:updates.
 
-    python benchmarks/point_fall_f.py --seeds 0 1 [--k 10] [--fit] [--episodes N] [--json]
+    python benchmarks/point_fall_f.py --seeds 0 1 [--k 10] [--fit] [--cut gap|sd]
+                                      [--variants TAU:UPDATES ...] [--episodes N] [--json]
                                       [--out FILE]
 """
 
@@ -24,7 +28,7 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
-from common import report  # noqa: E402
+from common import parse_ddpg_variant, report  # noqa: E402
 
 from covering.config import PointRunConfig  # noqa: E402
 from covering.eigenfunction import train_eigenfunction  # noqa: E402
@@ -44,28 +48,44 @@ def gap_percentile(values: np.ndarray, k: float) -> float:
     return 100.0 * (below + 0.5) / len(values)
 
 
-def fit_gap_option(data, f, k: float, seed: int, config) -> dict:
-    """Option 1 with its set cut at f's largest gap, its DDPG policy, 20 runs from the start."""
+def tail_percentile(values: np.ndarray, sds: float = 3.0) -> float:
+    """The percentile (0-100) of the states more than `sds` standard deviations of f below
+    its mean."""
+    return 100.0 * float(np.mean(values < values.mean() - sds * values.std()))
+
+
+CUTS = {"gap": gap_percentile, "sd": lambda values, k: tail_percentile(values)}
+
+
+def fit_cut_option(data, f, k: float, seed: int, config, cut: str, dropped: np.ndarray,
+                   tau: float, train_steps: int) -> dict:
+    """Option 1 with its set cut by `cut`, its DDPG policy, 20 runs from the start."""
     from covering.options import build_option
     from covering.point_discovery import option_learner, point_reach_trials
 
+    ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=train_steps)
     values = f(data.obs)
     starts = data.obs[segment_starts(data)]
     oriented = -values if needs_flip(values, f(starts)) else values
-    k_gap = gap_percentile(oriented, k)
-    option, _ = build_option(data, f, k_gap, option_learner(data, config.discovery, config.ddpg),
+    k_cut = CUTS[cut](oriented, k)
+    option, _ = build_option(data, f, k_cut, option_learner(data, config.discovery, ddpg),
                              orient=config.discovery.orient, start_obs=starts,
                              rng=np.random.default_rng([seed, 8, 0]),
                              reward=config.discovery.option_reward,
                              max_steps=config.discovery.max_option_steps or None)
+    in_set = option.termination(data.obs)
     trials = point_reach_trials("fall", option, np.random.default_rng([seed, 13, 0]),
                                 observe_block=True)
-    return {"gap_k": k_gap, "gap_set_share": float(option.termination(data.obs).mean()),
-            "gap_reach_rate": float(trials.reached.mean()),
-            "gap_fell_or_stuck_median_steps": float(np.median(trials.steps))}
+    return {"cut": cut, "tau": tau, "train_steps": train_steps, "cut_k": k_cut,
+            "cut_set_share": float(in_set.mean()),
+            "cut_set_dropped_share": float(dropped[in_set].mean()) if in_set.any() else None,
+            "dropped_in_cut_set": float(in_set[dropped].mean()) if dropped.any() else None,
+            "cut_reach_rate": float(trials.reached.mean()),
+            "cut_median_steps": float(np.median(trials.steps))}
 
 
-def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None) -> dict:
+def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None,
+             cut: str = "gap", variants: tuple = ((0.001, 20000),)) -> dict:
     config = PointRunConfig(task="fall")
     if episodes is not None:
         config = dataclasses.replace(config, discovery=dataclasses.replace(
@@ -84,8 +104,9 @@ def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None
     layout = LAYOUTS["fall"]
     in_chasm = np.array([layout.rows[i][j] == "C" for i, j in layout.cell_of(data.obs[:, :2])])
     episode = np.cumsum(np.r_[True, ~data.continues[:-1]])
-    fitted = fit_gap_option(data, f, k, seed, config) if fit else {}
-    return {**fitted, "states": int(data.size), "dropped_states": int(dropped.sum()),
+    fits = [fit_cut_option(data, f, k, seed, config, cut, dropped, tau, n)
+            for tau, n in variants] if fit else []
+    return {"fits": fits, "states": int(data.size), "dropped_states": int(dropped.sum()),
             "dropped_episodes": len(set(episode[dropped].tolist())),
             "f_dropped_median": float(np.median(values[dropped])) if dropped.any() else None,
             "f_elsewhere_median": float(np.median(values[~dropped])),
@@ -95,35 +116,51 @@ def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None
             "starts_in_set": float(np.mean(values[segment_starts(data)] < threshold))}
 
 
+def fmt(x, spec=".3g") -> str:
+    return "-" if x is None else format(x, spec)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--k", type=float, default=10.0)
-    parser.add_argument("--fit", action="store_true", help="also fit option 1 on the gap set")
+    parser.add_argument("--fit", action="store_true",
+                        help="also fit option 1 on the set --cut gives")
+    parser.add_argument("--cut", choices=sorted(CUTS), default="gap",
+                        help="the set rule --fit tries (default: gap)")
+    parser.add_argument("--variants", type=parse_ddpg_variant, nargs="+",
+                        default=[(0.001, 20000)],
+                        help="DDPG settings of the fits, tau:updates (default: the point "
+                             "task's 0.001:20000)")
     parser.add_argument("--episodes", type=int, default=None,
                         help="discovery episodes (default: the point task's, 200)")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
-    results = {str(seed): one_seed(seed, args.k, args.fit, args.episodes) for seed in args.seeds}
+    results = {str(seed): one_seed(seed, args.k, args.fit, args.episodes, args.cut,
+                                   tuple(args.variants)) for seed in args.seeds}
     lines = ["| seed | block dropped: states (episodes) | f there | f elsewhere | threshold | "
              "set share | of it, block dropped | of it, robot in the chasm | starts in the set |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for seed, r in results.items():
-        def fmt(x, spec=".3g"):
-            return "-" if x is None else format(x, spec)
         lines.append(f"| {seed} | {r['dropped_states']} ({r['dropped_episodes']}) | "
                      f"{fmt(r['f_dropped_median'])} | {fmt(r['f_elsewhere_median'])} | "
                      f"{fmt(r['threshold'])} | {r['set_share']:.3f} | "
                      f"{fmt(r['set_dropped_share'], '.3f')} | "
                      f"{fmt(r['set_in_chasm_share'], '.3f')} | {r['starts_in_set']:.2f} |")
     if args.fit:
-        lines += ["", "| seed | gap set: percentile | share of states | 20 runs from the start: "
-                  "reached | median steps of a run |", "|---|---:|---:|---:|---:|"]
-        lines += [f"| {seed} | {r['gap_k']:.3f} | {r['gap_set_share']:.4f} | "
-                  f"{r['gap_reach_rate']:.2f} | {r['gap_fell_or_stuck_median_steps']:.0f} |"
-                  for seed, r in results.items()]
+        lines += ["", "| seed | cut | DDPG tau | DDPG updates | set: percentile | "
+                  "share of states | of it, block dropped | dropped states in it | "
+                  "20 runs from the start: reached | median steps of a run |",
+                  "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        lines += [f"| {seed} | {fit['cut']} | {fit['tau']} | {fit['train_steps']} | "
+                  f"{fit['cut_k']:.3f} | "
+                  f"{fit['cut_set_share']:.4f} | {fmt(fit['cut_set_dropped_share'], '.3f')} | "
+                  f"{fmt(fit['dropped_in_cut_set'], '.3f')} | {fit['cut_reach_rate']:.2f} | "
+                  f"{fit['cut_median_steps']:.0f} |"
+                  for seed, r in results.items() for fit in r["fits"]]
     report(args.out, args.json, results, {"k": args.k, "seeds": args.seeds, "fit": args.fit,
+                                          "cut": args.cut, "variants": args.variants,
                                           "episodes": args.episodes or 200},
            "\n".join(lines))
 

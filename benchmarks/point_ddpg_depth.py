@@ -1,0 +1,81 @@
+"""Do the point options fail where their sets are far? DDPG's target rate against its updates.
+
+In the sweep's PointMaze runs option 1 (about 22 steps from the start) arrives 20 of 20 times,
+option 2 (50-96 steps) mostly, and option 3 (300 steps, where it arrives at all) rarely. An
+offline DDPG critic with target rate tau moves its targets by about tau x updates time
+constants, and each carries the reward about one more step back, so 20,000 updates at tau
+0.001 may simply not reach a far set. This discovers a dco-3 run's three options exactly as
+the `point` task does (same data, f and sets), once per DDPG setting, and runs each option 20
+times from the start as the task's summary does (`point_figure4_data`, generator [seed, 13]).
+With `--cache` the options are read from (and written to) the sweep's discovery cache, so the
+sweep's own setting costs nothing to rerun.
+
+    python benchmarks/point_ddpg_depth.py --task maze --seed 0 --variants 0.001:20000 \
+        0.005:20000 [--cache runs/discovery-cache] [--json] [--out FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from common import parse_ddpg_variant, report  # noqa: E402
+
+from covering.config import PointRunConfig  # noqa: E402
+from covering.envs.point.layouts import LAYOUTS  # noqa: E402
+from covering.experiments.point import point_figure4_data  # noqa: E402
+from covering.point_discovery import discover_point_options  # noqa: E402
+
+
+def one_variant(task: str, seed: int, tau: float, updates: int, cache) -> dict:
+    config = PointRunConfig(task=task)
+    ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=updates)
+    observe_block = config.observe_block and bool(LAYOUTS[task].block_axes)
+    started = time.perf_counter()
+    found = discover_point_options(3, task, discovery=config.discovery, eigen=config.eigen,
+                                   ddpg=ddpg, seed=seed, observe_block=observe_block,
+                                   cache=cache)
+    seconds = time.perf_counter() - started
+    summary = point_figure4_data(task, tuple(d.option for d in found),
+                                 np.random.default_rng([seed, 13]), None,
+                                 observe_block=observe_block, steps=config.discovery.steps)
+    return {"tau": tau, "updates": updates, "discovery_seconds": round(seconds, 1),
+            **{k: v for k, v in summary.items() if k.startswith(("option", "corridor"))}}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", default="maze", choices=sorted(LAYOUTS))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--variants", type=parse_ddpg_variant, nargs="+",
+                        default=[(0.001, 20000), (0.005, 20000)],
+                        help="DDPG settings as tau:updates (default: 0.001:20000 0.005:20000)")
+    parser.add_argument("--cache", default=None, help="a discovery cache directory")
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args()
+    from covering.cache import DiscoveryCache
+
+    cache = DiscoveryCache(args.cache) if args.cache else None
+    results = [one_variant(args.task, args.seed, tau, updates, cache)
+               for tau, updates in args.variants]
+
+    def reach(r, i):
+        rate, steps = r[f"option{i}_reach_rate"], r[f"option{i}_reach_steps_median"]
+        return f"{round(20 * rate)}" + ("" if steps is None else f" ({steps:.0f})")
+
+    lines = ["| tau | updates | options 1, 2, 3 from the start: reached of 20 (median steps) | "
+             "discovery s |", "|---:|---:|---|---:|"]
+    lines += [f"| {r['tau']} | {r['updates']} | {reach(r, 1)}, {reach(r, 2)}, {reach(r, 3)} | "
+              f"{r['discovery_seconds']:.0f} |" for r in results]
+    report(args.out, args.json, {"variants": results},
+           {"task": args.task, "seed": args.seed, "cache": bool(args.cache)}, "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
