@@ -11,7 +11,8 @@ With `--cache` the options are read from (and written to) the sweep's discovery 
 sweep's own setting costs nothing to rerun.
 
     python benchmarks/point_ddpg_depth.py --task maze --seed 0 --variants 0.001:20000 \
-        0.005:20000 [--cache runs/discovery-cache] [--json] [--out FILE]
+        0.005:20000 [--reward goal|pseudo] [--options 3] [--cache runs/discovery-cache]
+        [--json] [--out FILE]
 """
 
 from __future__ import annotations
@@ -32,19 +33,23 @@ from covering.experiments.point import point_figure4_data  # noqa: E402
 from covering.point_discovery import discover_point_options  # noqa: E402
 
 
-def one_variant(task: str, seed: int, tau: float, updates: int, cache) -> dict:
+def one_variant(task: str, seed: int, tau: float, updates: int, cache,
+                reward: str = "goal", n_options: int = 3) -> dict:
     config = PointRunConfig(task=task)
+    config = dataclasses.replace(config, discovery=dataclasses.replace(config.discovery,
+                                                                       option_reward=reward))
     ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=updates)
     observe_block = config.observe_block and bool(LAYOUTS[task].block_axes)
     started = time.perf_counter()
-    found = discover_point_options(3, task, discovery=config.discovery, eigen=config.eigen,
+    found = discover_point_options(n_options, task, discovery=config.discovery, eigen=config.eigen,
                                    ddpg=ddpg, seed=seed, observe_block=observe_block,
                                    cache=cache)
     seconds = time.perf_counter() - started
     summary = point_figure4_data(task, tuple(d.option for d in found),
                                  np.random.default_rng([seed, 13]), None,
                                  observe_block=observe_block, steps=config.discovery.steps)
-    return {"tau": tau, "updates": updates, "discovery_seconds": round(seconds, 1),
+    return {"reward": reward, "tau": tau, "updates": updates,
+            "discovery_seconds": round(seconds, 1),
             **{k: v for k, v in summary.items() if k.startswith(("option", "corridor"))}}
 
 
@@ -55,6 +60,10 @@ def main() -> None:
     parser.add_argument("--variants", type=parse_ddpg_variant, nargs="+",
                         default=[(0.001, 20000), (0.005, 20000)],
                         help="DDPG settings as tau:updates (default: 0.001:20000 0.005:20000)")
+    parser.add_argument("--reward", choices=("goal", "pseudo"), default="goal",
+                        help="the option policies' reward (default: the point task's goal)")
+    parser.add_argument("--options", type=int, default=3, choices=(1, 2, 3),
+                        help="how many of the run's options to discover (default: 3)")
     parser.add_argument("--cache", default=None, help="a discovery cache directory")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--out", default=None)
@@ -62,19 +71,24 @@ def main() -> None:
     from covering.cache import DiscoveryCache
 
     cache = DiscoveryCache(args.cache) if args.cache else None
-    results = [one_variant(args.task, args.seed, tau, updates, cache)
+    results = [one_variant(args.task, args.seed, tau, updates, cache, args.reward,
+                           args.options)
                for tau, updates in args.variants]
 
     def reach(r, i):
+        if f"option{i}_reach_rate" not in r:
+            return "-"
         rate, steps = r[f"option{i}_reach_rate"], r[f"option{i}_reach_steps_median"]
         return f"{round(20 * rate)}" + ("" if steps is None else f" ({steps:.0f})")
 
-    lines = ["| tau | updates | options 1, 2, 3 from the start: reached of 20 (median steps) | "
-             "discovery s |", "|---:|---:|---|---:|"]
-    lines += [f"| {r['tau']} | {r['updates']} | {reach(r, 1)}, {reach(r, 2)}, {reach(r, 3)} | "
+    lines = ["| reward | tau | updates | options 1, 2, 3 from the start: reached of 20 "
+             "(median steps) | discovery s |", "|---|---:|---:|---|---:|"]
+    lines += [f"| {r['reward']} | {r['tau']} | {r['updates']} | "
+              f"{reach(r, 1)}, {reach(r, 2)}, {reach(r, 3)} | "
               f"{r['discovery_seconds']:.0f} |" for r in results]
     report(args.out, args.json, {"variants": results},
-           {"task": args.task, "seed": args.seed, "cache": bool(args.cache)}, "\n".join(lines))
+           {"task": args.task, "seed": args.seed, "reward": args.reward,
+            "options": args.options, "cache": bool(args.cache)}, "\n".join(lines))
 
 
 if __name__ == "__main__":
