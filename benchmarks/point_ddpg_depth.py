@@ -11,7 +11,8 @@ With `--cache` the options are read from (and written to) the sweep's discovery 
 sweep's own setting costs nothing to rerun.
 
     python benchmarks/point_ddpg_depth.py --task maze --seed 0 --variants 0.001:20000 \
-        0.005:20000 [--reward goal|pseudo] [--options 3] [--cache runs/discovery-cache]
+        0.005:20000 [--reward goal|pseudo] [--options 3] [--last-only]
+        [--cache runs/discovery-cache]
         [--json] [--out FILE]
 """
 
@@ -30,25 +31,36 @@ from common import parse_ddpg_variant, report  # noqa: E402
 from covering.config import PointRunConfig  # noqa: E402
 from covering.envs.point.layouts import LAYOUTS  # noqa: E402
 from covering.experiments.point import point_figure4_data  # noqa: E402
-from covering.point_discovery import discover_point_options  # noqa: E402
+from covering.point_discovery import build_point_option, discover_point_options  # noqa: E402
 
 
 def one_variant(task: str, seed: int, tau: float, updates: int, cache,
-                reward: str = "goal", n_options: int = 3) -> dict:
+                reward: str = "goal", n_options: int = 3, last_only: bool = False) -> dict:
+    """The run's options with DDPG at `tau` and `updates` and the option `reward`; with
+    `last_only`, the options before the last are the sweep's own (its reward and DDPG), so
+    the last one has the sweep's data, f and set, and only its policy differs."""
     config = PointRunConfig(task=task)
-    config = dataclasses.replace(config, discovery=dataclasses.replace(config.discovery,
-                                                                       option_reward=reward))
     ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=updates)
+    discovery = dataclasses.replace(config.discovery, option_reward=reward)
     observe_block = config.observe_block and bool(LAYOUTS[task].block_axes)
     started = time.perf_counter()
-    found = discover_point_options(n_options, task, discovery=config.discovery, eigen=config.eigen,
-                                   ddpg=ddpg, seed=seed, observe_block=observe_block,
-                                   cache=cache)
+    if last_only:
+        found = discover_point_options(n_options - 1, task, discovery=config.discovery,
+                                       eigen=config.eigen, ddpg=config.ddpg, seed=seed,
+                                       observe_block=observe_block, cache=cache)
+        found.append(build_point_option(task, tuple(d.option for d in found),
+                                        discovery=discovery, eigen=config.eigen, ddpg=ddpg,
+                                        seed=seed, index=n_options - 1,
+                                        observe_block=observe_block))
+    else:
+        found = discover_point_options(n_options, task, discovery=discovery,
+                                       eigen=config.eigen, ddpg=ddpg, seed=seed,
+                                       observe_block=observe_block, cache=cache)
     seconds = time.perf_counter() - started
     summary = point_figure4_data(task, tuple(d.option for d in found),
                                  np.random.default_rng([seed, 13]), None,
                                  observe_block=observe_block, steps=config.discovery.steps)
-    return {"reward": reward, "tau": tau, "updates": updates,
+    return {"reward": reward, "last_only": last_only, "tau": tau, "updates": updates,
             "discovery_seconds": round(seconds, 1),
             **{k: v for k, v in summary.items() if k.startswith(("option", "corridor"))}}
 
@@ -64,6 +76,9 @@ def main() -> None:
                         help="the option policies' reward (default: the point task's goal)")
     parser.add_argument("--options", type=int, default=3, choices=(1, 2, 3),
                         help="how many of the run's options to discover (default: 3)")
+    parser.add_argument("--last-only", action="store_true",
+                        help="only the last option learns with --reward and these DDPG "
+                             "settings; the ones before are the sweep's own")
     parser.add_argument("--cache", default=None, help="a discovery cache directory")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--out", default=None)
@@ -72,7 +87,7 @@ def main() -> None:
 
     cache = DiscoveryCache(args.cache) if args.cache else None
     results = [one_variant(args.task, args.seed, tau, updates, cache, args.reward,
-                           args.options)
+                           args.options, args.last_only)
                for tau, updates in args.variants]
 
     def reach(r, i):
@@ -83,12 +98,14 @@ def main() -> None:
 
     lines = ["| reward | tau | updates | options 1, 2, 3 from the start: reached of 20 "
              "(median steps) | discovery s |", "|---|---:|---:|---|---:|"]
-    lines += [f"| {r['reward']} | {r['tau']} | {r['updates']} | "
+    lines += [f"| {r['reward']}{' (last option only)' if r['last_only'] else ''} | "
+              f"{r['tau']} | {r['updates']} | "
               f"{reach(r, 1)}, {reach(r, 2)}, {reach(r, 3)} | "
               f"{r['discovery_seconds']:.0f} |" for r in results]
     report(args.out, args.json, {"variants": results},
            {"task": args.task, "seed": args.seed, "reward": args.reward,
-            "options": args.options, "cache": bool(args.cache)}, "\n".join(lines))
+            "options": args.options, "last_only": args.last_only,
+            "cache": bool(args.cache)}, "\n".join(lines))
 
 
 if __name__ == "__main__":
