@@ -8,7 +8,8 @@ constants, and each carries the reward about one more step back, so 20,000 updat
 the `point` task does (same data, f and sets), once per DDPG setting, and runs each option 20
 times from the start as the task's summary does (`point_figure4_data`, generator [seed, 13]).
 With `--cache` the options are read from (and written to) the sweep's discovery cache, so the
-sweep's own setting costs nothing to rerun.
+sweep's own setting costs nothing to rerun. Each set is also located: its centre with the
+robot at rest over the free space (`set_centres`).
 
     python benchmarks/point_ddpg_depth.py --task maze --seed 0 --variants 0.001:20000 \
         0.005:20000 [--reward goal|pseudo] [--options 3] [--last-only]
@@ -32,6 +33,28 @@ from covering.config import PointRunConfig  # noqa: E402
 from covering.envs.point.layouts import LAYOUTS  # noqa: E402
 from covering.experiments.point import point_figure4_data  # noqa: E402
 from covering.point_discovery import build_point_option, discover_point_options  # noqa: E402
+
+
+def set_centres(task: str, options, observe_block: bool, points: int = 20000) -> list:
+    """Where each option's set lies with the robot at rest: the share of `points` free
+    positions (random headings, no velocity, the block where it starts) in the set, and
+    their mean (x, y)."""
+    import gymnasium as gym
+
+    from covering.experiments.point import ENV_IDS
+
+    env = gym.make(ENV_IDS[task], **({"observe_block": True} if observe_block else {}))
+    start, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    xy = LAYOUTS[task].sample_free(rng, points, 0.5)
+    obs = np.tile(start, (points, 1))
+    obs[:, :2], obs[:, 2], obs[:, 3:6] = xy, rng.uniform(-np.pi, np.pi, points), 0.0
+    centres = []
+    for option in options:
+        inside = option.termination(obs)
+        centres.append({"share": float(inside.mean()), "centre": (
+            [round(float(c), 2) for c in xy[inside].mean(axis=0)] if inside.any() else None)})
+    return centres
 
 
 def one_variant(task: str, seed: int, tau: float, updates: int, cache,
@@ -62,6 +85,7 @@ def one_variant(task: str, seed: int, tau: float, updates: int, cache,
                                  observe_block=observe_block, steps=config.discovery.steps)
     return {"reward": reward, "last_only": last_only, "tau": tau, "updates": updates,
             "discovery_seconds": round(seconds, 1),
+            "sets_at_rest": set_centres(task, [d.option for d in found], observe_block),
             **{k: v for k, v in summary.items() if k.startswith(("option", "corridor"))}}
 
 
@@ -96,11 +120,19 @@ def main() -> None:
         rate, steps = r[f"option{i}_reach_rate"], r[f"option{i}_reach_steps_median"]
         return f"{round(20 * rate)}" + ("" if steps is None else f" ({steps:.0f})")
 
+    def centre(r, i):
+        at_rest = r["sets_at_rest"][i - 1] if i <= len(r["sets_at_rest"]) else None
+        if at_rest is None or at_rest["centre"] is None:
+            return "-"
+        return f"({at_rest['centre'][0]:.1f}, {at_rest['centre'][1]:.1f})"
+
     lines = ["| reward | tau | updates | options 1, 2, 3 from the start: reached of 20 "
-             "(median steps) | discovery s |", "|---|---:|---:|---|---:|"]
+             "(median steps) | their sets' centres at rest | discovery s |",
+             "|---|---:|---:|---|---|---:|"]
     lines += [f"| {r['reward']}{' (last option only)' if r['last_only'] else ''} | "
               f"{r['tau']} | {r['updates']} | "
               f"{reach(r, 1)}, {reach(r, 2)}, {reach(r, 3)} | "
+              f"{centre(r, 1)}, {centre(r, 2)}, {centre(r, 3)} | "
               f"{r['discovery_seconds']:.0f} |" for r in results]
     report(args.out, args.json, {"variants": results},
            {"task": args.task, "seed": args.seed, "reward": args.reward,
