@@ -1,4 +1,4 @@
-"""Do the point options fail where their sets are far? DDPG's target rate against its updates.
+"""Why far point options fail: a dco-3 run's options per DDPG target rate, updates and reward.
 
 In the sweep's PointMaze runs option 1 (about 22 steps from the start) arrives 20 of 20 times,
 option 2 (50-96 steps) mostly, and option 3 (300 steps, where it arrives at all) rarely. An
@@ -45,6 +45,7 @@ def set_centres(task: str, options, observe_block: bool, points: int = 20000) ->
 
     env = gym.make(ENV_IDS[task], **({"observe_block": True} if observe_block else {}))
     start, _ = env.reset(seed=0)
+    env.close()
     rng = np.random.default_rng(0)
     xy = LAYOUTS[task].sample_free(rng, points, 0.5)
     obs = np.tile(start, (points, 1))

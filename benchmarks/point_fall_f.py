@@ -57,16 +57,15 @@ def tail_percentile(values: np.ndarray, sds: float = 3.0) -> float:
 CUTS = {"gap": gap_percentile, "sd": lambda values, k: tail_percentile(values)}
 
 
-def fit_cut_option(data, f, k: float, seed: int, config, cut: str, dropped: np.ndarray,
-                   tau: float, train_steps: int) -> dict:
-    """Option 1 with its set cut by `cut`, its DDPG policy, 20 runs from the start."""
+def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, cut: str,
+                   dropped: np.ndarray, tau: float, train_steps: int) -> dict:
+    """Option 1 with its set cut by `cut` on f's `oriented` values over `data`, its DDPG
+    policy, 20 runs from the start."""
     from covering.options import build_option
     from covering.point_discovery import option_learner, point_reach_trials
 
     ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=train_steps)
-    values = f(data.obs)
     starts = data.obs[segment_starts(data)]
-    oriented = -values if needs_flip(values, f(starts)) else values
     k_cut = CUTS[cut](oriented, k)
     option, _ = build_option(data, f, k_cut, option_learner(data, config.discovery, ddpg),
                              orient=config.discovery.orient, start_obs=starts,
@@ -104,7 +103,7 @@ def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None
     layout = LAYOUTS["fall"]
     in_chasm = np.array([layout.rows[i][j] == "C" for i, j in layout.cell_of(data.obs[:, :2])])
     episode = np.cumsum(np.r_[True, ~data.continues[:-1]])
-    fits = [fit_cut_option(data, f, k, seed, config, cut, dropped, tau, n)
+    fits = [fit_cut_option(data, f, values, k, seed, config, cut, dropped, tau, n)
             for tau, n in variants] if fit else []
     return {"fits": fits, "states": int(data.size), "dropped_states": int(dropped.sum()),
             "dropped_episodes": len(set(episode[dropped].tolist())),
