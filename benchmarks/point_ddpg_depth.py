@@ -12,7 +12,9 @@ sweep's own setting costs nothing to rerun. Each set is also located: its centre
 robot at rest over the free space (`set_centres`).
 
     python benchmarks/point_ddpg_depth.py --task maze --seed 0 --variants 0.001:20000 \
-        0.005:20000 [--reward goal|pseudo] [--options 3] [--last-only]
+        0.005:20000 [--reward goal|pseudo] [--gamma G] [--policy-inputs without-time]
+        [--options 3] [--last-only]
+        [--coverage]
         [--cache runs/discovery-cache]
         [--json] [--out FILE]
 """
@@ -58,14 +60,57 @@ def set_centres(task: str, options, observe_block: bool, points: int = 20000) ->
     return centres
 
 
+def data_coverage(task: str, seed: int, found, config, observe_block: bool) -> dict:
+    """How the last option's discovery data meets its set: that option's data resampled
+    exactly as `build_point_option` samples it (generator [seed, 7, index], the options before
+    it), then how many of its episodes ever enter the set, how often the data steps into it
+    from outside, and (where the layout has no chasm) how far along the corridor the set's
+    states lie beside how far each episode gets."""
+    from covering.point_discovery import (
+        corridor_distance,
+        farthest_along,
+        sample_point,
+        walk_positions,
+    )
+
+    index = len(found) - 1
+    data = sample_point(task, config.discovery.episodes, config.discovery.steps,
+                        np.random.default_rng([seed, 7, index]),
+                        options=tuple(d.option for d in found[:-1]),
+                        observe_block=observe_block)
+    option = found[-1].option
+    inside, inside_next = option.termination(data.obs), option.termination(data.next_obs)
+    episode = np.cumsum(np.r_[True, ~data.continues[:-1]]) - 1
+    coverage = {"option": index + 1, "states": int(data.size),
+                "set_share": float(inside.mean()),
+                "episodes": int(episode[-1] + 1),
+                "episodes_entering": len(set(episode[inside | inside_next].tolist())),
+                "entries": int((~inside & inside_next).sum())}
+    layout = LAYOUTS[task]
+    if "C" not in "".join(layout.rows):
+        along = corridor_distance(layout, data.obs[:, :2])
+        farthest = farthest_along(layout, walk_positions(data, config.discovery.steps))
+        set_along = float(np.nanmedian(along[inside])) if inside.any() else None
+        coverage |= {"set_along_median": set_along,
+                     "farthest_along_median": float(np.nanmedian(farthest)),
+                     "episodes_as_far_as_the_set": (
+                         None if set_along is None else int((farthest >= set_along).sum()))}
+    return coverage
+
+
 def one_variant(task: str, seed: int, tau: float, updates: int, cache,
-                reward: str = "goal", n_options: int = 3, last_only: bool = False) -> dict:
-    """The run's options with DDPG at `tau` and `updates` and the option `reward`; with
-    `last_only`, the options before the last are the sweep's own (its reward and DDPG), so
-    the last one has the sweep's data, f and set, and only its policy differs."""
+                reward: str = "goal", n_options: int = 3, last_only: bool = False,
+                gamma: float | None = None, coverage: bool = False,
+                policy_inputs: str = "observation") -> dict:
+    """The run's options with DDPG at `tau`, `updates` and `gamma` (default: the point
+    task's) and the option `reward`; with `last_only`, the options before the last are the
+    sweep's own (its reward and DDPG), so the last one has the sweep's data, f and set, and
+    only its policy differs."""
     config = PointRunConfig(task=task)
-    ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=updates)
-    discovery = dataclasses.replace(config.discovery, option_reward=reward)
+    ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=updates,
+                               gamma=config.ddpg.gamma if gamma is None else gamma)
+    discovery = dataclasses.replace(config.discovery, option_reward=reward,
+                                    policy_inputs=policy_inputs)
     observe_block = config.observe_block and bool(LAYOUTS[task].block_axes)
     started = time.perf_counter()
     if last_only:
@@ -84,10 +129,18 @@ def one_variant(task: str, seed: int, tau: float, updates: int, cache,
     summary = point_figure4_data(task, tuple(d.option for d in found),
                                  np.random.default_rng([seed, 13]), None,
                                  observe_block=observe_block, steps=config.discovery.steps)
+    extra = {"coverage": data_coverage(task, seed, found, config, observe_block)
+             } if coverage else {}
     return {"reward": reward, "last_only": last_only, "tau": tau, "updates": updates,
+            "gamma": ddpg.gamma, "policy_inputs": policy_inputs,
             "discovery_seconds": round(seconds, 1),
             "sets_at_rest": set_centres(task, [d.option for d in found], observe_block),
-            **{k: v for k, v in summary.items() if k.startswith(("option", "corridor"))}}
+            **{k: v for k, v in summary.items() if k.startswith(("option", "corridor"))},
+            **extra}
+
+
+def fmt(x, spec=".1f") -> str:
+    return "-" if x is None else format(x, spec)
 
 
 def main() -> None:
@@ -104,6 +157,16 @@ def main() -> None:
     parser.add_argument("--last-only", action="store_true",
                         help="only the last option learns with --reward and these DDPG "
                              "settings; the ones before are the sweep's own")
+    parser.add_argument("--gamma", type=float, default=None,
+                        help="the option policies' DDPG discount (default: the point task's, "
+                             "0.99)")
+    parser.add_argument("--policy-inputs", default="observation",
+                        choices=("observation", "without-time", "position"),
+                        help="what the option policies see (default: the whole observation, "
+                             "as the sweep's)")
+    parser.add_argument("--coverage", action="store_true",
+                        help="also resample the last option's discovery data and report how "
+                             "it meets that option's set")
     parser.add_argument("--cache", default=None, help="a discovery cache directory")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--out", default=None)
@@ -112,7 +175,8 @@ def main() -> None:
 
     cache = DiscoveryCache(args.cache) if args.cache else None
     results = [one_variant(args.task, args.seed, tau, updates, cache, args.reward,
-                           args.options, args.last_only)
+                           args.options, args.last_only, args.gamma, args.coverage,
+                           args.policy_inputs)
                for tau, updates in args.variants]
 
     def reach(r, i):
@@ -127,17 +191,31 @@ def main() -> None:
             return "-"
         return f"({at_rest['centre'][0]:.1f}, {at_rest['centre'][1]:.1f})"
 
-    lines = ["| reward | tau | updates | options 1, 2, 3 from the start: reached of 20 "
-             "(median steps) | their sets' centres at rest | discovery s |",
-             "|---|---:|---:|---|---|---:|"]
-    lines += [f"| {r['reward']}{' (last option only)' if r['last_only'] else ''} | "
-              f"{r['tau']} | {r['updates']} | "
+    lines = ["| reward | tau | updates | gamma | options 1, 2, 3 from the start: reached of "
+             "20 (median steps) | their sets' centres at rest | discovery s |",
+             "|---|---:|---:|---:|---|---|---:|"]
+    lines += [f"| {r['reward']}{' (last option only)' if r['last_only'] else ''}"
+              f"{'' if r['policy_inputs'] == 'observation' else ', policy ' + r['policy_inputs']}"
+              " | "
+              f"{r['tau']} | {r['updates']} | {r['gamma']} | "
               f"{reach(r, 1)}, {reach(r, 2)}, {reach(r, 3)} | "
               f"{centre(r, 1)}, {centre(r, 2)}, {centre(r, 3)} | "
               f"{r['discovery_seconds']:.0f} |" for r in results]
+    if args.coverage:
+        lines += ["", "| reward | tau | updates | gamma | option | its data: states in the set | "
+                  "episodes entering it | steps into it from outside | set's median distance "
+                  "along the corridor | episodes' median farthest | episodes as far as the "
+                  "set |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        lines += [f"| {r['reward']} | {r['tau']} | {r['updates']} | {r['gamma']} | "
+                  f"{c['option']} | {c['set_share']:.3f} | {c['episodes_entering']} of "
+                  f"{c['episodes']} | {c['entries']} | {fmt(c.get('set_along_median'))} | "
+                  f"{fmt(c.get('farthest_along_median'))} | "
+                  f"{fmt(c.get('episodes_as_far_as_the_set'), 'd')} |"
+                  for r in results for c in [r["coverage"]]]
     report(args.out, args.json, {"variants": results},
            {"task": args.task, "seed": args.seed, "reward": args.reward,
-            "options": args.options, "last_only": args.last_only,
+            "options": args.options, "last_only": args.last_only, "gamma": args.gamma,
+            "policy_inputs": args.policy_inputs,
             "cache": bool(args.cache)}, "\n".join(lines))
 
 

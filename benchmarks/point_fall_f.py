@@ -15,7 +15,8 @@ states more than 3 standard deviations of f below its mean (f's tail, which hold
 states also when f is graded). `--variants` fits once per DDPG setting given as tau:updates.
 
     python benchmarks/point_fall_f.py --seeds 0 1 [--k 10] [--fit] [--cut gap|sd]
-                                      [--variants TAU:UPDATES ...] [--episodes N] [--json]
+                                      [--variants TAU:UPDATES ...] [--episodes N] [--save DIR]
+                                      [--json]
                                       [--out FILE]
 """
 
@@ -58,11 +59,19 @@ CUTS = {"gap": gap_percentile, "sd": lambda values, k: tail_percentile(values)}
 
 
 def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, cut: str,
-                   dropped: np.ndarray, tau: float, train_steps: int) -> dict:
+                   dropped: np.ndarray, tau: float, train_steps: int,
+                   save: str | None = None) -> dict:
     """Option 1 with its set cut by `cut` on f's `oriented` values over `data`, its DDPG
-    policy, 20 runs from the start."""
-    from covering.options import build_option
-    from covering.point_discovery import option_learner, point_reach_trials
+    policy, 20 runs from the start: how many arrive, and of those how many with the block
+    dropped into the chasm (the bridge built) and how many with the robot fallen in. With
+    `save`, the option is written there (`covering.saved_options`)."""
+    from covering.options import DiscoveredOption, build_option
+    from covering.point_discovery import (
+        option_learner,
+        point_env_name,
+        point_policy_record,
+        point_reach_trials,
+    )
 
     ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=train_steps)
     starts = data.obs[segment_starts(data)]
@@ -72,19 +81,32 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
                              rng=np.random.default_rng([seed, 8, 0]),
                              reward=config.discovery.option_reward,
                              max_steps=config.discovery.max_option_steps or None)
+    if save is not None:
+        from covering.saved_options import save_options
+
+        save_options(save, [DiscoveredOption(option, f, data.size, 0.0)],
+                     env=point_env_name("fall", True), basis=None,
+                     policy=point_policy_record(config.discovery, ddpg),
+                     extra={"cut": cut, "seed": seed, "episodes": config.discovery.episodes})
     in_set = option.termination(data.obs)
     trials = point_reach_trials("fall", option, np.random.default_rng([seed, 13, 0]),
                                 observe_block=True)
+    bridge = trials.final_obs[:, BLOCK_Z] < DROPPED_BELOW
     return {"cut": cut, "tau": tau, "train_steps": train_steps, "cut_k": k_cut,
             "cut_set_share": float(in_set.mean()),
             "cut_set_dropped_share": float(dropped[in_set].mean()) if in_set.any() else None,
             "dropped_in_cut_set": float(in_set[dropped].mean()) if dropped.any() else None,
             "cut_reach_rate": float(trials.reached.mean()),
-            "cut_median_steps": float(np.median(trials.steps))}
+            "cut_median_steps": float(np.median(trials.steps)),
+            "arrivals_block_dropped": int((trials.reached & bridge).sum()),
+            "arrivals_fell": int((trials.reached & trials.fell).sum()),
+            "runs_fell": int(trials.fell.sum()),
+            "arrival_xy": trials.final_obs[trials.reached, :2].round(2).tolist()}
 
 
 def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None,
-             cut: str = "gap", variants: tuple = ((0.001, 20000),)) -> dict:
+             cut: str = "gap", variants: tuple = ((0.001, 20000),),
+             save: str | None = None) -> dict:
     config = PointRunConfig(task="fall")
     if episodes is not None:
         config = dataclasses.replace(config, discovery=dataclasses.replace(
@@ -103,7 +125,8 @@ def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None
     layout = LAYOUTS["fall"]
     in_chasm = np.array([layout.rows[i][j] == "C" for i, j in layout.cell_of(data.obs[:, :2])])
     episode = np.cumsum(np.r_[True, ~data.continues[:-1]])
-    fits = [fit_cut_option(data, f, values, k, seed, config, cut, dropped, tau, n)
+    fits = [fit_cut_option(data, f, values, k, seed, config, cut, dropped, tau, n,
+                           save and f"{save}/seed{seed}-tau{tau}-updates{n}")
             for tau, n in variants] if fit else []
     return {"fits": fits, "states": int(data.size), "dropped_states": int(dropped.sum()),
             "dropped_episodes": len(set(episode[dropped].tolist())),
@@ -133,11 +156,13 @@ def main() -> None:
                              "task's 0.001:20000)")
     parser.add_argument("--episodes", type=int, default=None,
                         help="discovery episodes (default: the point task's, 200)")
+    parser.add_argument("--save", default=None,
+                        help="with --fit, write each fitted option under this directory")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
     results = {str(seed): one_seed(seed, args.k, args.fit, args.episodes, args.cut,
-                                   tuple(args.variants)) for seed in args.seeds}
+                                   tuple(args.variants), args.save) for seed in args.seeds}
     lines = ["| seed | block dropped: states (episodes) | f there | f elsewhere | threshold | "
              "set share | of it, block dropped | of it, robot in the chasm | starts in the set |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -150,13 +175,15 @@ def main() -> None:
     if args.fit:
         lines += ["", "| seed | cut | DDPG tau | DDPG updates | set: percentile | "
                   "share of states | of it, block dropped | dropped states in it | "
-                  "20 runs from the start: reached | median steps of a run |",
-                  "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+                  "20 runs from the start: reached | median steps of a run | "
+                  "arrived with the block dropped | arrived fallen | runs fallen |",
+                  "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
         lines += [f"| {seed} | {fit['cut']} | {fit['tau']} | {fit['train_steps']} | "
                   f"{fit['cut_k']:.3f} | "
                   f"{fit['cut_set_share']:.4f} | {fmt(fit['cut_set_dropped_share'], '.3f')} | "
                   f"{fmt(fit['dropped_in_cut_set'], '.3f')} | {fit['cut_reach_rate']:.2f} | "
-                  f"{fit['cut_median_steps']:.0f} |"
+                  f"{fit['cut_median_steps']:.0f} | {fit['arrivals_block_dropped']} | "
+                  f"{fit['arrivals_fell']} | {fit['runs_fell']} |"
                   for seed, r in results.items() for fit in r["fits"]]
     report(args.out, args.json, results, {"k": args.k, "seeds": args.seeds, "fit": args.fit,
                                           "cut": args.cut, "variants": args.variants,

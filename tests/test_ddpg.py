@@ -57,6 +57,38 @@ def test_goal_reward_ddpg_option_walks_a_continuous_corridor_to_its_set():
     assert option.termination(walk_corridor(option, 30, continuous_corridor_step)).all()
 
 
+def test_an_option_policy_over_some_columns_ignores_the_others():
+    """The corridor with a second, random column (a clock, say): with columns=(0,) the
+    networks never see it, so the actions do not depend on it, the option still walks to its
+    set (best action -1), the columns survive saving, and too narrow an observation gets a
+    clear error."""
+    from covering.learners.ddpg import ActorPolicy
+    from covering.saved_options import load_policy, policy_tensors
+    from covering.types import Transitions
+
+    rng = np.random.default_rng(0)
+    data = continuous_corridor_data(rng)
+    clock = rng.uniform(0, 2, size=(data.size, 1))
+    wide = Transitions(np.c_[data.obs, clock], data.action, np.c_[data.next_obs, clock + 0.001],
+                       data.continues)
+    learner = DDPGPolicyLearner((0.0,), (1.0,), (-1.0,), (1.0,),
+                                DDPGConfig(**{**TINY.__dict__, "train_steps": 3000}),
+                                bounds=(0.0, 1.0), columns=(0,))
+    option, _ = build_option(wide, lambda x: x[:, 0], 10, learner, orient="none",
+                             reward="goal", rng=rng)
+    x = np.linspace(0.2, 1.0, 9)[:, None]
+    early, late = option.policy(np.c_[x, np.zeros_like(x)]), option.policy(np.c_[x, 2 + x])
+    np.testing.assert_array_equal(early, late)
+    assert (early < 0).all()
+    np.testing.assert_allclose(option.policy(np.array([[0.5, 7.0]])), early[3:4], atol=1e-6)
+    kind, tensors, described = policy_tensors(option.policy)
+    loaded = load_policy({"policy_kind": kind, **described}, tensors, None, 0.9)
+    assert isinstance(loaded, ActorPolicy) and loaded.columns == (0,)
+    np.testing.assert_allclose(loaded(np.c_[x, x]), early, atol=1e-6)
+    with pytest.raises(ValueError, match=r"reads observation columns \(1,\)"):
+        ActorPolicy(option.policy.ddpg, columns=(1,))(np.zeros((2, 1)))
+
+
 def test_act_adds_noise_within_the_bounds():
     ddpg, _ = bandit(steps=5)
     obs = np.array([0.3])

@@ -86,9 +86,31 @@ def test_reach_trials_of_an_option_that_drives_east():
     assert trials.reached.all() and (trials.steps < 60).all()
     final = trials.positions[np.arange(5), trials.steps]
     assert (final[:, 0] > 3).all()
+    np.testing.assert_array_equal(trials.final_obs[:, :2], final)
+    assert trials.final_obs.shape == (5, 7) and not trials.fell.any()
     capped = point_reach_trials("maze", option, np.random.default_rng(0), tries=5, epsilon=0.0,
                                 max_steps=2)
     assert not capped.reached.any() and (capped.steps == 2).all()
+
+
+def test_reach_trials_record_a_fall_into_the_chasm():
+    """In PointFall the chasm lies north of the start: an option that drives north and never
+    arrives ends every run fallen, below the platforms, with the block untouched at z = 3."""
+    from covering.options import Option
+
+    def north(obs):
+        error = (np.pi / 2 - obs[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        return np.stack([np.where(np.abs(error) < 0.3, 1.0, 0.0),
+                         np.clip(error, -0.25, 0.25)], axis=1)
+
+    option = Option(initiation=lambda obs: np.ones(len(obs), dtype=bool),
+                    termination=lambda obs: np.zeros(len(obs), dtype=bool),
+                    policy=north, threshold=0.0, max_steps=300)
+    trials = point_reach_trials("fall", option, np.random.default_rng(0), tries=3,
+                                epsilon=0.0, observe_block=True)
+    assert trials.fell.all() and not trials.reached.any()
+    assert trials.final_obs.shape == (3, 10)
+    np.testing.assert_allclose(trials.final_obs[:, 9], 3.0, atol=0.1)
 
 
 def test_sampling_with_an_option_runs_it_to_its_set():

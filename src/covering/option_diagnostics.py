@@ -25,6 +25,8 @@ class ReachTrials(NamedTuple):
     reached: np.ndarray      # (tries,) bool: entered the termination set before the cap
     steps: np.ndarray        # (tries,) int: primitive steps the run took
     positions: np.ndarray    # (tries, max_steps + 1, 2): (x, y), NaN after the run ended
+    final_obs: np.ndarray | None = None   # (tries, obs_dim): where each run ended (point tasks)
+    fell: np.ndarray | None = None        # (tries,) bool: the run ended in PointFall's chasm
 
 
 def reach_trials(config: PinballConfig, option: Option, rng: np.random.Generator, *,

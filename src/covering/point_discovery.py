@@ -117,7 +117,8 @@ def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: in
     """Run `option` `tries` times from the task's start (a random heading each time), each
     step a uniformly random action with probability `epsilon`, until its termination set, the
     goal or `max_steps` (default: the option's cap, else 1000). Returns
-    `option_diagnostics.ReachTrials` (reached, steps, (x, y) positions with NaN padding)."""
+    `option_diagnostics.ReachTrials`: reached, steps, (x, y) positions with NaN padding, the
+    observation each run ended in and whether it ended in the chasm."""
     from covering.option_diagnostics import ReachTrials
 
     if tries < 1 or not 0 <= epsilon <= 1:
@@ -128,6 +129,7 @@ def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: in
     reached = np.zeros(tries, dtype=bool)
     steps = np.zeros(tries, dtype=np.int64)
     positions = np.full((tries, limit + 1, 2), np.nan)
+    final_obs, fell = [], np.zeros(tries, dtype=bool)
     for i in range(tries):
         obs, _ = env.reset(seed=int(rng.integers(2**31)))
         positions[i, 0] = obs[:2]
@@ -136,13 +138,15 @@ def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: in
             action = option.policy(obs[None])[0]
             if rng.random() < epsilon:
                 action = rng.uniform(low, high)
-            obs, _, terminated, _, _ = env.step(np.clip(action, low, high))
+            obs, _, terminated, _, info = env.step(np.clip(action, low, high))
             steps[i] += 1
             positions[i, steps[i]] = obs[:2]
             reached[i] = bool(option.termination(obs[None])[0])
+            fell[i] = info["fell"]
             if terminated:
                 break
-    return ReachTrials(reached, steps, positions)
+        final_obs.append(obs)
+    return ReachTrials(reached, steps, positions, np.array(final_obs), fell)
 
 
 def walk_positions(data: Transitions, steps: int) -> np.ndarray:
@@ -199,13 +203,17 @@ def f_columns(f_inputs: str, obs_dim: int) -> tuple[int, ...] | None:
 
 
 def option_learner(data: Transitions, discovery, ddpg):
-    """The DDPG option learner for `data`: inputs scaled by the data's range, outputs by the
-    robot's action space, targets clipped to [0, 1] on the goal reward."""
+    """The DDPG option learner for `data`: over the observation columns
+    `discovery.policy_inputs` names, inputs scaled by the data's range, outputs by the robot's
+    action space, targets clipped to [0, 1] on the goal reward."""
     from covering.learners.ddpg import DDPGPolicyLearner
 
-    return DDPGPolicyLearner(tuple(data.obs.min(axis=0)), tuple(data.obs.max(axis=0)),
+    columns = f_columns(discovery.policy_inputs, data.obs.shape[1])
+    obs = data.obs if columns is None else data.obs[:, columns]
+    return DDPGPolicyLearner(tuple(obs.min(axis=0)), tuple(obs.max(axis=0)),
                              tuple(ACTION_LOW), tuple(ACTION_HIGH), ddpg,
-                             bounds=(0.0, 1.0) if discovery.option_reward == "goal" else None)
+                             bounds=(0.0, 1.0) if discovery.option_reward == "goal" else None,
+                             columns=columns)
 
 
 def point_env_name(task: str, observe_block: bool = False) -> str:
@@ -245,6 +253,17 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
     return DiscoveredOption(option, f, data.size, seconds)
 
 
+def discovery_key(discovery) -> dict:
+    """`discovery` as cache keys hold it: without `policy_inputs` while it is the whole
+    observation, so entries made before that setting existed are still found."""
+    from covering.config import to_dict
+
+    parts = to_dict(discovery)
+    if parts["policy_inputs"] == "observation":
+        del parts["policy_inputs"]
+    return parts
+
+
 def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg, seed: int,
                            observe_block: bool = False, log=None, progress: bool = False,
                            cache=None):
@@ -270,7 +289,7 @@ def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg,
         if cache is None:
             found.append(build())
             continue
-        parts = {"env": env, "discovery": to_dict(discovery), "eigen": to_dict(eigen),
+        parts = {"env": env, "discovery": discovery_key(discovery), "eigen": to_dict(eigen),
                  "ddpg": to_dict(ddpg), "seed": seed, "index": i, "previous": previous}
         misses = cache.misses
         found.append(cache.option(parts, env, build, {"basis": None, "policy": policy}))

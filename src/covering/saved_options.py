@@ -62,7 +62,8 @@ def policy_tensors(policy) -> tuple[str, dict[str, torch.Tensor], dict]:
         low, high = (b.tolist() for b in ddpg.action_bounds)
         return "ddpg-actor", dict(ddpg.actor.state_dict()), {
             "ddpg": to_dict(ddpg.config), "obs_dim": ddpg.obs_dim, "action_low": low,
-            "action_high": high}
+            "action_high": high,
+            "columns": None if policy.columns is None else list(policy.columns)}
     if isinstance(policy, CellGreedyPolicy):
         cells = policy.cells
         return "cells", {"q": torch.as_tensor(policy.q)}, {
@@ -83,7 +84,8 @@ def load_policy(entry: dict, tensors: dict[str, torch.Tensor], basis: FourierBas
             ddpg.actor.load_state_dict(tensors)
         except RuntimeError as err:
             raise ValueError(str(err).splitlines()[0]) from None
-        return ActorPolicy(ddpg)
+        columns = entry.get("columns")
+        return ActorPolicy(ddpg, columns=None if columns is None else tuple(map(int, columns)))
     if kind == "cells":
         cells = entry["cells"]
         return CellGreedyPolicy(GridCells(tuple(cells["low"]), tuple(cells["high"]),

@@ -41,9 +41,14 @@ class PointDiscoveryConfig:
                                         "of late states cannot be reached), the whole "
                                         "observation, or the position (x, y) alone",
                         choices=POINT_F_INPUTS)
+    policy_inputs: str = arg("observation", "what the option policies see: the whole "
+                                            "observation, the observation without its time "
+                                            "feature, or the position (x, y) alone",
+                             choices=POINT_F_INPUTS)
 
     def __post_init__(self):
         require_choice("f_inputs", self.f_inputs, POINT_F_INPUTS)
+        require_choice("policy_inputs", self.policy_inputs, POINT_F_INPUTS)
         require(self.episodes > 0 and self.steps > 0,
                  f"episodes and steps must be positive, got {self.episodes} and {self.steps}")
         require_percentile(self.k)

@@ -237,6 +237,7 @@ class ActorPolicy:
 
     ddpg: DDPG
     info: dict | None = None   # how the fit went, for logs
+    columns: tuple[int, ...] | None = None   # the observation columns mu reads (None: all)
 
     def __post_init__(self):
         actor = self.ddpg.actor
@@ -246,6 +247,12 @@ class ActorPolicy:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs)
+        if self.columns is not None:
+            if obs.ndim < 1 or obs.shape[-1] <= max(self.columns):
+                raise ValueError(f"this policy reads observation columns {self.columns}, got "
+                                 f"observations of shape {obs.shape}: give it the "
+                                 "environment's whole observation")
+            obs = obs[..., self.columns]
         if obs.shape == (1, self.ddpg.obs_dim):
             return (self._centre + self._half * np.tanh(self._one(obs))).astype(np.float64)
         actions = self.ddpg.actions(obs.reshape(-1, self.ddpg.obs_dim))
@@ -256,7 +263,9 @@ class ActorPolicy:
 class DDPGPolicyLearner:
     """Option policies by offline DDPG on a fixed dataset; a `PolicyLearner` for
     `covering.options.build_option`. The bounds scale the networks' inputs and outputs, and
-    `bounds` clip the targets (the goal reward's values lie in [0, 1])."""
+    `bounds` clip the targets (the goal reward's values lie in [0, 1]). With `columns` the
+    networks see only those observation columns (the bounds are over them), and so does the
+    policy."""
 
     obs_low: tuple[float, ...]
     obs_high: tuple[float, ...]
@@ -264,14 +273,19 @@ class DDPGPolicyLearner:
     action_high: tuple[float, ...]
     config: DDPGConfig = DDPGConfig()
     bounds: tuple[float, float] | None = None
+    columns: tuple[int, ...] | None = None
 
     def fit(self, data: Transitions, reward: np.ndarray, terminal: np.ndarray,
             rng: np.random.Generator) -> ActorPolicy:
         generator = torch.Generator().manual_seed(int(rng.integers(2**62)))
         ddpg = DDPG(np.array(self.obs_low), np.array(self.obs_high), np.array(self.action_low),
                     np.array(self.action_high), self.config, generator=generator)
-        losses = ddpg.fit_offline(data.obs, data.action, reward, data.next_obs, terminal,
+        obs, next_obs = data.obs, data.next_obs
+        if self.columns is not None:
+            obs, next_obs = obs[:, self.columns], next_obs[:, self.columns]
+        losses = ddpg.fit_offline(obs, data.action, reward, next_obs, terminal,
                                   generator, bounds=self.bounds)
         tail = losses[-max(1, len(losses) // 10):]
         return ActorPolicy(ddpg, info={"updates": ddpg.updates,
-                                       "final_loss": float(np.mean(tail))})
+                                       "final_loss": float(np.mean(tail))},
+                           columns=self.columns)
