@@ -13,7 +13,7 @@ robot at rest over the free space (`set_centres`).
 
     python benchmarks/point_ddpg_depth.py --task maze --seed 0 --variants 0.001:20000 \
         0.005:20000 [--reward goal|pseudo] [--gamma G] [--policy-inputs without-time]
-        [--options 3] [--last-only]
+        [--options 3] [--last-only [--critic-map]]
         [--coverage]
         [--cache runs/discovery-cache]
         [--json] [--out FILE]
@@ -98,10 +98,57 @@ def data_coverage(task: str, seed: int, found, config, observe_block: bool) -> d
     return coverage
 
 
+def critic_map(task: str, option, observe_block: bool, points: int = 20000) -> list:
+    """What the last option's critic believes, cell by cell: Q(s, mu(s)) over `points` free
+    positions at rest (random headings, the block where it starts), at the episode's start
+    (time 0, as the reach trials begin) and at its middle (1000 steps), averaged per layout
+    cell, with each cell's path distance from the start and its share of points in the set.
+    A critic that has learned the corridor grows along it towards the set; one that has
+    generalised through a wall is high in the start's cell. Only a policy fitted in this
+    process has its critic (saved options keep the actor)."""
+    import gymnasium as gym
+    import torch
+
+    from covering.experiments.point import ENV_IDS
+    from covering.point_discovery import TIME_COLUMN, corridor_distance
+
+    env = gym.make(ENV_IDS[task], **({"observe_block": True} if observe_block else {}))
+    start, _ = env.reset(seed=0)
+    env.close()
+    layout, policy = LAYOUTS[task], option.policy
+    rng = np.random.default_rng(0)
+    xy = layout.sample_free(rng, points, 0.5)
+    obs = np.tile(start, (points, 1))
+    obs[:, :2], obs[:, 2], obs[:, 3:6] = xy, rng.uniform(-np.pi, np.pi, points), 0.0
+    cells = [tuple(c) for c in layout.cell_of(xy)]
+    unique = sorted(set(cells))
+    along = corridor_distance(layout, np.array([layout.centre(i, j) for i, j in unique]))
+    distance = dict(zip(unique, along, strict=True))
+    rows = []
+    for t in (0.0, 1.0):
+        obs[:, TIME_COLUMN] = t
+        seen = obs if policy.columns is None else obs[:, policy.columns]
+        with torch.no_grad():
+            q = policy.ddpg.critic(torch.as_tensor(seen, dtype=torch.float32),
+                                   torch.as_tensor(policy.ddpg.actions(seen),
+                                                   dtype=torch.float32)).numpy().ravel()
+        rows.append(q)
+    inside = option.termination(obs)
+    table = []
+    for cell in sorted(unique, key=lambda c: distance[c]):
+        here = np.array([c == cell for c in cells])
+        table.append({"cell": [int(cell[0]), int(cell[1])],
+                      "centre": [round(float(v), 2) for v in layout.centre(*cell)],
+                      "along": float(distance[cell]), "set_share": float(inside[here].mean()),
+                      "q_at_start_time": float(rows[0][here].mean()),
+                      "q_mid_episode": float(rows[1][here].mean())})
+    return table
+
+
 def one_variant(task: str, seed: int, tau: float, updates: int, cache,
                 reward: str = "goal", n_options: int = 3, last_only: bool = False,
                 gamma: float | None = None, coverage: bool = False,
-                policy_inputs: str = "observation") -> dict:
+                policy_inputs: str = "observation", critic: bool = False) -> dict:
     """The run's options with DDPG at `tau`, `updates` and `gamma` (default: the point
     task's) and the option `reward`; with `last_only`, the options before the last are the
     sweep's own (its reward and DDPG), so the last one has the sweep's data, f and set, and
@@ -131,6 +178,8 @@ def one_variant(task: str, seed: int, tau: float, updates: int, cache,
                                  observe_block=observe_block, steps=config.discovery.steps)
     extra = {"coverage": data_coverage(task, seed, found, config, observe_block)
              } if coverage else {}
+    if critic:
+        extra["critic_map"] = critic_map(task, found[-1].option, observe_block)
     return {"reward": reward, "last_only": last_only, "tau": tau, "updates": updates,
             "gamma": ddpg.gamma, "policy_inputs": policy_inputs,
             "discovery_seconds": round(seconds, 1),
@@ -164,6 +213,8 @@ def main() -> None:
                         choices=("observation", "without-time", "position"),
                         help="what the option policies see (default: the whole observation, "
                              "as the sweep's)")
+    parser.add_argument("--critic-map", action="store_true",
+                        help="with --last-only: the last option's critic, cell by cell")
     parser.add_argument("--coverage", action="store_true",
                         help="also resample the last option's discovery data and report how "
                              "it meets that option's set")
@@ -173,10 +224,14 @@ def main() -> None:
     args = parser.parse_args()
     from covering.cache import DiscoveryCache
 
+    if args.critic_map and not args.last_only:
+        parser.error("--critic-map needs --last-only: only an option fitted here has its "
+                     "critic")
+
     cache = DiscoveryCache(args.cache) if args.cache else None
     results = [one_variant(args.task, args.seed, tau, updates, cache, args.reward,
                            args.options, args.last_only, args.gamma, args.coverage,
-                           args.policy_inputs)
+                           args.policy_inputs, args.critic_map)
                for tau, updates in args.variants]
 
     def reach(r, i):
@@ -212,6 +267,16 @@ def main() -> None:
                   f"{fmt(c.get('farthest_along_median'))} | "
                   f"{fmt(c.get('episodes_as_far_as_the_set'), 'd')} |"
                   for r in results for c in [r["coverage"]]]
+    if args.critic_map:
+        for r in results:
+            lines += ["", f"Critic of option {args.options} ({r['reward']}, tau {r['tau']}, "
+                      f"{r['updates']} updates, gamma {r['gamma']}, policy "
+                      f"{r['policy_inputs']}): Q(s, mu(s)) at rest, per cell",
+                      "| cell centre (x, y) | path distance from the start | share in the set "
+                      "| Q at time 0 | Q at step 1000 |", "|---|---:|---:|---:|---:|"]
+            lines += [f"| ({c['centre'][0]:.0f}, {c['centre'][1]:.0f}) | {c['along']:.1f} | "
+                      f"{c['set_share']:.2f} | {c['q_at_start_time']:.3f} | "
+                      f"{c['q_mid_episode']:.3f} |" for c in r["critic_map"]]
     report(args.out, args.json, {"variants": results},
            {"task": args.task, "seed": args.seed, "reward": args.reward,
             "options": args.options, "last_only": args.last_only, "gamma": args.gamma,
