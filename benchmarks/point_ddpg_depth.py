@@ -13,7 +13,7 @@ robot at rest over the free space (`set_centres`).
 
     python benchmarks/point_ddpg_depth.py --task maze --seed 0 --variants 0.001:20000 \
         0.005:20000 [--reward goal|pseudo] [--gamma G] [--policy-inputs without-time]
-        [--options 3] [--last-only [--critic-map]]
+        [--options 3] [--last-only [--critic-map [--plot FILE]]]
         [--coverage]
         [--cache runs/discovery-cache]
         [--json] [--out FILE]
@@ -134,6 +134,7 @@ def critic_map(task: str, option, observe_block: bool, points: int = 20000) -> l
                                                    dtype=torch.float32)).numpy().ravel()
         rows.append(q)
     inside = option.termination(obs)
+    squares = critic_squares(layout, xy, rows, inside)
     table = []
     for cell in sorted(unique, key=lambda c: distance[c]):
         here = np.array([c == cell for c in cells])
@@ -142,7 +143,65 @@ def critic_map(task: str, option, observe_block: bool, points: int = 20000) -> l
                       "along": float(distance[cell]), "set_share": float(inside[here].mean()),
                       "q_at_start_time": float(rows[0][here].mean()),
                       "q_mid_episode": float(rows[1][here].mean())})
-    return table
+    return {"cells": table, "squares": squares}
+
+
+def critic_squares(layout, xy: np.ndarray, q_by_time: list, inside: np.ndarray,
+                   per_cell: int = 4) -> dict:
+    """The critic's values finer than cells: mean Q per free square of side cell_size /
+    `per_cell` as images (row = y from the bottom, None off the free space), and in the
+    start's cell the square where Q is highest."""
+    from covering.point_discovery import cell_means, free_space_grid, square_of
+
+    grid = free_space_grid(layout, per_cell)
+    square = square_of(layout, grid, xy, per_cell)
+    index = grid.index_grid
+
+    def image(values):
+        means, _ = cell_means(values, square, grid.n_states)
+        picture = np.where(index >= 0, means[np.maximum(index, 0)], np.nan)
+        return [[None if np.isnan(v) else round(float(v), 4) for v in row] for row in picture]
+
+    start = layout.cell_of(np.zeros((1, 2)))[0]
+    in_start = (layout.cell_of(xy) == start).all(axis=1)
+    means, _ = cell_means(np.where(in_start, q_by_time[0], np.nan), np.where(in_start, square,
+                                                                             -1),
+                          grid.n_states)
+    best = int(np.nanargmax(means))
+    best_xy = xy[square == best].mean(axis=0)
+    return {"per_cell": per_cell, "q_at_start_time": image(q_by_time[0]),
+            "q_mid_episode": image(q_by_time[1]), "set_share": image(inside.astype(float)),
+            "start_cell_best_square": [round(float(v), 2) for v in best_xy]}
+
+
+def plot_critic(task: str, squares: dict, path: str) -> None:
+    """The critic's Q at time 0 per square over the layout, the set outlined."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    layout = LAYOUTS[task]
+    q = np.array(squares["q_at_start_time"], dtype=float)
+    in_set = np.array(squares["set_share"], dtype=float)
+    x0, y0 = layout.centre(0, 0)
+    half = layout.cell_size / 2
+    rows, cols = layout.shape
+    extent = (x0 - half, x0 - half + cols * layout.cell_size,
+              y0 - half, y0 - half + rows * layout.cell_size)
+    fig, ax = plt.subplots(figsize=(4.5, 4))
+    shown = ax.imshow(q, origin="lower", extent=extent, cmap="viridis")
+    ax.contour(np.nan_to_num(in_set), levels=[0.5], colors="white", origin="lower",
+               extent=extent, linewidths=1.5)
+    ax.plot(0, 0, "r^", label="start")
+    ax.plot(*squares["start_cell_best_square"], "rx", label="Q highest in the start's cell")
+    ax.set_title("option critic Q(s, mu(s)) at rest, t = 0\n(white: its termination set)",
+                 fontsize=9)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.colorbar(shown, ax=ax)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def one_variant(task: str, seed: int, tau: float, updates: int, cache,
@@ -215,6 +274,8 @@ def main() -> None:
                              "as the sweep's)")
     parser.add_argument("--critic-map", action="store_true",
                         help="with --last-only: the last option's critic, cell by cell")
+    parser.add_argument("--plot", default=None,
+                        help="with --critic-map: draw the first variant's critic there (PNG)")
     parser.add_argument("--coverage", action="store_true",
                         help="also resample the last option's discovery data and report how "
                              "it meets that option's set")
@@ -276,7 +337,11 @@ def main() -> None:
                       "| Q at time 0 | Q at step 1000 |", "|---|---:|---:|---:|---:|"]
             lines += [f"| ({c['centre'][0]:.0f}, {c['centre'][1]:.0f}) | {c['along']:.1f} | "
                       f"{c['set_share']:.2f} | {c['q_at_start_time']:.3f} | "
-                      f"{c['q_mid_episode']:.3f} |" for c in r["critic_map"]]
+                      f"{c['q_mid_episode']:.3f} |" for c in r["critic_map"]["cells"]]
+            best = r["critic_map"]["squares"]["start_cell_best_square"]
+            lines.append(f"\nIn the start's cell Q is highest near ({best[0]}, {best[1]}).")
+        if args.plot:
+            plot_critic(args.task, results[0]["critic_map"]["squares"], args.plot)
     report(args.out, args.json, {"variants": results},
            {"task": args.task, "seed": args.seed, "reward": args.reward,
             "options": args.options, "last_only": args.last_only, "gamma": args.gamma,
