@@ -13,6 +13,7 @@ robot at rest over the free space (`set_centres`).
 
     python benchmarks/point_ddpg_depth.py --task maze --seed 0 --variants 0.001:20000 \
         0.005:20000 [--reward goal|pseudo] [--gamma G] [--policy-inputs without-time]
+        [--success-share S]
         [--options 3] [--last-only [--critic-map [--plot FILE]]]
         [--coverage]
         [--cache runs/discovery-cache]
@@ -207,14 +208,16 @@ def plot_critic(task: str, squares: dict, path: str) -> None:
 def one_variant(task: str, seed: int, tau: float, updates: int, cache,
                 reward: str = "goal", n_options: int = 3, last_only: bool = False,
                 gamma: float | None = None, coverage: bool = False,
-                policy_inputs: str = "observation", critic: bool = False) -> dict:
+                policy_inputs: str = "observation", critic: bool = False,
+                success_share: float = 0.0) -> dict:
     """The run's options with DDPG at `tau`, `updates` and `gamma` (default: the point
     task's) and the option `reward`; with `last_only`, the options before the last are the
     sweep's own (its reward and DDPG), so the last one has the sweep's data, f and set, and
     only its policy differs."""
     config = PointRunConfig(task=task)
     ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=updates,
-                               gamma=config.ddpg.gamma if gamma is None else gamma)
+                               gamma=config.ddpg.gamma if gamma is None else gamma,
+                               success_share=success_share)
     discovery = dataclasses.replace(config.discovery, option_reward=reward,
                                     policy_inputs=policy_inputs)
     observe_block = config.observe_block and bool(LAYOUTS[task].block_axes)
@@ -241,6 +244,7 @@ def one_variant(task: str, seed: int, tau: float, updates: int, cache,
         extra["critic_map"] = critic_map(task, found[-1].option, observe_block)
     return {"reward": reward, "last_only": last_only, "tau": tau, "updates": updates,
             "gamma": ddpg.gamma, "policy_inputs": policy_inputs,
+            "success_share": success_share,
             "discovery_seconds": round(seconds, 1),
             "sets_at_rest": set_centres(task, [d.option for d in found], observe_block),
             **{k: v for k, v in summary.items() if k.startswith(("option", "corridor"))},
@@ -272,6 +276,9 @@ def main() -> None:
                         choices=("observation", "without-time", "position"),
                         help="what the option policies see (default: the whole observation, "
                              "as the sweep's)")
+    parser.add_argument("--success-share", type=float, default=0.0,
+                        help="share of each DDPG minibatch from the transitions leading into "
+                             "the set (default 0: uniform, the point task's)")
     parser.add_argument("--critic-map", action="store_true",
                         help="with --last-only: the last option's critic, cell by cell")
     parser.add_argument("--plot", default=None,
@@ -292,7 +299,7 @@ def main() -> None:
     cache = DiscoveryCache(args.cache) if args.cache else None
     results = [one_variant(args.task, args.seed, tau, updates, cache, args.reward,
                            args.options, args.last_only, args.gamma, args.coverage,
-                           args.policy_inputs, args.critic_map)
+                           args.policy_inputs, args.critic_map, args.success_share)
                for tau, updates in args.variants]
 
     def reach(r, i):
@@ -310,9 +317,15 @@ def main() -> None:
     lines = ["| reward | tau | updates | gamma | options 1, 2, 3 from the start: reached of "
              "20 (median steps) | their sets' centres at rest | discovery s |",
              "|---|---:|---:|---:|---|---|---:|"]
-    lines += [f"| {r['reward']}{' (last option only)' if r['last_only'] else ''}"
-              f"{'' if r['policy_inputs'] == 'observation' else ', policy ' + r['policy_inputs']}"
-              " | "
+    def label(r):
+        parts = [r["reward"] + (" (last option only)" if r["last_only"] else "")]
+        if r["policy_inputs"] != "observation":
+            parts.append(f"policy {r['policy_inputs']}")
+        if r["success_share"]:
+            parts.append(f"success share {r['success_share']}")
+        return ", ".join(parts)
+
+    lines += [f"| {label(r)} | "
               f"{r['tau']} | {r['updates']} | {r['gamma']} | "
               f"{reach(r, 1)}, {reach(r, 2)}, {reach(r, 3)} | "
               f"{centre(r, 1)}, {centre(r, 2)}, {centre(r, 3)} | "
@@ -345,7 +358,7 @@ def main() -> None:
     report(args.out, args.json, {"variants": results},
            {"task": args.task, "seed": args.seed, "reward": args.reward,
             "options": args.options, "last_only": args.last_only, "gamma": args.gamma,
-            "policy_inputs": args.policy_inputs,
+            "policy_inputs": args.policy_inputs, "success_share": args.success_share,
             "cache": bool(args.cache)}, "\n".join(lines))
 
 

@@ -16,6 +16,7 @@ states also when f is graded). `--variants` fits once per DDPG setting given as 
 
     python benchmarks/point_fall_f.py --seeds 0 1 [--k 10] [--fit] [--cut gap|sd]
                                       [--variants TAU:UPDATES ...] [--episodes N] [--save DIR]
+                                      [--success-share S]
                                       [--json]
                                       [--out FILE]
 """
@@ -60,7 +61,7 @@ CUTS = {"gap": gap_percentile, "sd": lambda values, k: tail_percentile(values)}
 
 def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, cut: str,
                    dropped: np.ndarray, tau: float, train_steps: int,
-                   save: str | None = None) -> dict:
+                   save: str | None = None, success_share: float = 0.0) -> dict:
     """Option 1 with its set cut by `cut` on f's `oriented` values over `data`, its DDPG
     policy, 20 runs from the start: how many arrive, and of those how many with the block
     dropped into the chasm (the bridge built) and how many with the robot fallen in. With
@@ -73,7 +74,8 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
         point_reach_trials,
     )
 
-    ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=train_steps)
+    ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=train_steps,
+                               success_share=success_share)
     starts = data.obs[segment_starts(data)]
     k_cut = CUTS[cut](oriented, k)
     option, _ = build_option(data, f, k_cut, option_learner(data, config.discovery, ddpg),
@@ -93,6 +95,7 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
                                 observe_block=True)
     bridge = trials.final_obs[:, BLOCK_Z] < DROPPED_BELOW
     return {"cut": cut, "tau": tau, "train_steps": train_steps, "cut_k": k_cut,
+            "success_share": success_share,
             "cut_set_share": float(in_set.mean()),
             "cut_set_dropped_share": float(dropped[in_set].mean()) if in_set.any() else None,
             "dropped_in_cut_set": float(in_set[dropped].mean()) if dropped.any() else None,
@@ -106,7 +109,7 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
 
 def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None,
              cut: str = "gap", variants: tuple = ((0.001, 20000),),
-             save: str | None = None) -> dict:
+             save: str | None = None, success_share: float = 0.0) -> dict:
     config = PointRunConfig(task="fall")
     if episodes is not None:
         config = dataclasses.replace(config, discovery=dataclasses.replace(
@@ -126,7 +129,7 @@ def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None
     in_chasm = np.array([layout.rows[i][j] == "C" for i, j in layout.cell_of(data.obs[:, :2])])
     episode = np.cumsum(np.r_[True, ~data.continues[:-1]])
     fits = [fit_cut_option(data, f, values, k, seed, config, cut, dropped, tau, n,
-                           save and f"{save}/seed{seed}-tau{tau}-updates{n}")
+                           save and f"{save}/seed{seed}-tau{tau}-updates{n}", success_share)
             for tau, n in variants] if fit else []
     return {"fits": fits, "states": int(data.size), "dropped_states": int(dropped.sum()),
             "dropped_episodes": len(set(episode[dropped].tolist())),
@@ -156,13 +159,17 @@ def main() -> None:
                              "task's 0.001:20000)")
     parser.add_argument("--episodes", type=int, default=None,
                         help="discovery episodes (default: the point task's, 200)")
+    parser.add_argument("--success-share", type=float, default=0.0,
+                        help="share of each DDPG minibatch from the transitions leading into "
+                             "the set (default 0: uniform, the point task's)")
     parser.add_argument("--save", default=None,
                         help="with --fit, write each fitted option under this directory")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
     results = {str(seed): one_seed(seed, args.k, args.fit, args.episodes, args.cut,
-                                   tuple(args.variants), args.save) for seed in args.seeds}
+                                   tuple(args.variants), args.save, args.success_share)
+               for seed in args.seeds}
     lines = ["| seed | block dropped: states (episodes) | f there | f elsewhere | threshold | "
              "set share | of it, block dropped | of it, robot in the chasm | starts in the set |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -187,7 +194,8 @@ def main() -> None:
                   for seed, r in results.items() for fit in r["fits"]]
     report(args.out, args.json, results, {"k": args.k, "seeds": args.seeds, "fit": args.fit,
                                           "cut": args.cut, "variants": args.variants,
-                                          "episodes": args.episodes or 200},
+                                          "episodes": args.episodes or 200,
+                                      "success_share": args.success_share},
            "\n".join(lines))
 
 

@@ -193,3 +193,38 @@ def test_the_actor_policy_on_one_observation_equals_the_batch_forward():
     one_by_one = np.concatenate([policy(s[None]) for s in STATES])
     np.testing.assert_allclose(one_by_one, policy(STATES), atol=1e-6)
     assert one_by_one.shape == (len(STATES), 1) and np.abs(one_by_one).max() <= 1
+
+
+def test_leading_to_marks_each_entry_and_the_steps_before_it_in_its_segment():
+    """Two segments of 5 (rows 0-4, 5-9); entries at rows 3 and 6, horizon 2: rows 1-3 and
+    5-6 (row 4 comes after the entry; the second entry's window stops at its segment's
+    start); horizon 0 marks the entries alone."""
+    from covering.learners.offline import leading_to
+
+    events = np.zeros(10, dtype=bool)
+    events[[3, 6]] = True
+    continues = np.ones(10, dtype=bool)
+    continues[[4, 9]] = False
+    np.testing.assert_array_equal(leading_to(events, continues, 2), [1, 2, 3, 5, 6])
+    np.testing.assert_array_equal(leading_to(events, continues, 0), [3, 6])
+    with pytest.raises(ValueError, match="horizon >= 0"):
+        leading_to(events, continues, -1)
+
+
+def test_a_success_share_draws_that_share_of_each_minibatch_from_the_favoured_rows():
+    from covering.learners.offline import offline_data
+
+    data = offline_data(np.arange(100.0)[:, None], np.zeros((100, 1)), np.zeros(100),
+                        np.arange(100.0)[:, None], np.zeros(100, bool), 0.9,
+                        action_dtype=np.float32)
+    batches = list(data.minibatches(20, 50, torch.Generator().manual_seed(0),
+                                    favoured=np.array([7, 8]), share=0.25))
+    rows = torch.stack([b[0][:, 0] for b in batches]).numpy()
+    assert np.isin(rows[:, -5:], [7, 8]).all()           # 5 of 20 from the favoured rows
+    assert not np.isin(rows[:, :15], [7, 8]).all()       # the rest uniform
+    uniform = list(data.minibatches(20, 50, torch.Generator().manual_seed(0)))
+    again = list(data.minibatches(20, 50, torch.Generator().manual_seed(0), favoured=None,
+                                  share=0.25))
+    np.testing.assert_array_equal(uniform[0][0], again[0][0])   # no rows: uniform as before
+    with pytest.raises(ConfigError, match="success_share must be in"):
+        DDPGConfig(success_share=1.0)

@@ -253,15 +253,17 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
     return DiscoveredOption(option, f, data.size, seconds)
 
 
-def discovery_key(discovery) -> dict:
-    """`discovery` as cache keys hold it: without `policy_inputs` while it is the whole
-    observation, so entries made before that setting existed are still found."""
+ADDED_SETTINGS = {"policy_inputs": "observation", "success_share": 0.0, "success_horizon": 500}
+"""Settings added after cached options existed, with the value that reproduces those options."""
+
+
+def key_dict(config) -> dict:
+    """A discovery or DDPG config as cache keys hold it: each of `ADDED_SETTINGS` left out
+    while it has its old value, so entries made before it existed are still found."""
     from covering.config import to_dict
 
-    parts = to_dict(discovery)
-    if parts["policy_inputs"] == "observation":
-        del parts["policy_inputs"]
-    return parts
+    return {name: value for name, value in to_dict(config).items()
+            if ADDED_SETTINGS.get(name, object()) != value}
 
 
 def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg, seed: int,
@@ -289,8 +291,8 @@ def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg,
         if cache is None:
             found.append(build())
             continue
-        parts = {"env": env, "discovery": discovery_key(discovery), "eigen": to_dict(eigen),
-                 "ddpg": to_dict(ddpg), "seed": seed, "index": i, "previous": previous}
+        parts = {"env": env, "discovery": key_dict(discovery), "eigen": to_dict(eigen),
+                 "ddpg": key_dict(ddpg), "seed": seed, "index": i, "previous": previous}
         misses = cache.misses
         found.append(cache.option(parts, env, build, {"basis": None, "policy": policy}))
         if cache.misses == misses:

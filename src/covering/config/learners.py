@@ -128,8 +128,16 @@ class DDPGConfig:
                                    "target action (fraction of the half-width; 0: none)")
     target_noise_clip: float = arg(0.5, "clip of the target noise (fraction of the half-width)")
     train_steps: int = arg(20000, "updates of an offline fit (Algorithm 1, line 6)")
+    success_share: float = arg(0.0, "share of each offline minibatch drawn from the "
+                                    "transitions that lead into the termination set (within "
+                                    "success_horizon steps of entering it; 0: uniform)")
+    success_horizon: int = arg(500, "steps before entering the set that success_share favours")
 
     def __post_init__(self):
+        require(0 <= self.success_share < 1,
+                 f"success_share must be in [0, 1), got {self.success_share}")
+        require(self.success_horizon >= 0,
+                 f"success_horizon must be >= 0, got {self.success_horizon}")
         require(len(self.actor_hidden) >= 1 and all(h > 0 for h in self.actor_hidden),
                  f"actor_hidden must list positive layer widths, got {self.actor_hidden}")
         require(len(self.critic_hidden) == 2 and all(h > 0 for h in self.critic_hidden),

@@ -26,7 +26,7 @@ from torch import nn
 
 from covering.config import DDPGConfig, from_dict, to_dict
 from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
-from covering.learners.offline import offline_data
+from covering.learners.offline import leading_to, offline_data
 from covering.learners.replay import Replay
 from covering.nets import (
     ScaledInput,
@@ -153,17 +153,25 @@ class DDPG:
     def fit_offline(self, obs: np.ndarray, action: np.ndarray, reward: np.ndarray,
                     next_obs: np.ndarray, terminal: np.ndarray, generator: torch.Generator,
                     steps: int | None = None,
-                    bounds: tuple[float, float] | None = None) -> list[float]:
+                    bounds: tuple[float, float] | None = None,
+                    continues: np.ndarray | None = None) -> list[float]:
         """`steps` (default `config.train_steps`) updates on minibatches drawn uniformly from a
         fixed dataset; a terminal transition does not bootstrap, and `bounds` clip the targets.
+        With `config.success_share` > 0 and the data's `continues`, that share of each
+        minibatch comes from the transitions that lead to a terminal one (`leading_to`).
         Returns the critic loss of each update."""
         action = np.asarray(action)
         data = offline_data(obs, action.reshape(len(action), -1) if action.ndim == 1 else action,
                             reward, next_obs, terminal, self.config.gamma,
                             action_dtype=np.float32)
         steps = self.config.train_steps if steps is None else steps
+        config = self.config
+        favoured = None
+        if config.success_share > 0 and continues is not None:
+            favoured = leading_to(terminal, continues, config.success_horizon)
         return [self.update(*batch, generator, bounds=bounds)[0]
-                for batch in data.minibatches(self.config.batch_size, steps, generator)]
+                for batch in data.minibatches(config.batch_size, steps, generator, favoured,
+                                              config.success_share)]
 
     def train_online(self, env, steps: int, rng: np.random.Generator,
                      generator: torch.Generator, *, learning_starts: int = 1000,
@@ -284,7 +292,7 @@ class DDPGPolicyLearner:
         if self.columns is not None:
             obs, next_obs = obs[:, self.columns], next_obs[:, self.columns]
         losses = ddpg.fit_offline(obs, data.action, reward, next_obs, terminal,
-                                  generator, bounds=self.bounds)
+                                  generator, bounds=self.bounds, continues=data.continues)
         tail = losses[-max(1, len(losses) // 10):]
         return ActorPolicy(ddpg, info={"updates": ddpg.updates,
                                        "final_loss": float(np.mean(tail))},

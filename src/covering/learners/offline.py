@@ -19,14 +19,40 @@ class OfflineData(NamedTuple):
     discount: torch.Tensor
     next_obs: torch.Tensor
 
-    def minibatches(self, batch_size: int, steps: int,
-                    generator: torch.Generator) -> Iterator[tuple[torch.Tensor, ...]]:
+    def minibatches(self, batch_size: int, steps: int, generator: torch.Generator,
+                    favoured: np.ndarray | None = None,
+                    share: float = 0.0) -> Iterator[tuple[torch.Tensor, ...]]:
         """`steps` minibatches (obs, action, reward, discount, next_obs), each drawn
-        uniformly with replacement."""
+        uniformly with replacement; with `favoured` row indices and a `share` in (0, 1), that
+        share of each minibatch is drawn uniformly from those rows instead."""
         n = len(self.reward)
+        extra = 0 if favoured is None or len(favoured) == 0 else round(share * batch_size)
+        rows = None if extra == 0 else torch.as_tensor(np.asarray(favoured, dtype=np.int64))
         for _ in range(steps):
-            i = torch.randint(n, (batch_size,), generator=generator)
+            i = torch.randint(n, (batch_size - extra,), generator=generator)
+            if extra:
+                i = torch.cat([i, rows[torch.randint(len(rows), (extra,), generator=generator)]])
             yield tuple(t[i] for t in self)
+
+
+def leading_to(events: np.ndarray, continues: np.ndarray, horizon: int) -> np.ndarray:
+    """Row indices of each event transition and of the `horizon` transitions before it in
+    its trajectory segment (`continues[i]` False ends a segment), in order."""
+    events, continues = np.asarray(events, dtype=bool), np.asarray(continues, dtype=bool)
+    if events.shape != continues.shape or horizon < 0:
+        raise ValueError(f"need events and continues of one shape and horizon >= 0, got "
+                         f"{events.shape}, {continues.shape} and {horizon}")
+    marked = np.zeros(len(events), dtype=bool)
+    left = -1
+    for i in range(len(events) - 1, -1, -1):
+        if not continues[i]:
+            left = -1
+        if events[i]:
+            left = horizon
+        if left >= 0:
+            marked[i] = True
+            left -= 1
+    return np.flatnonzero(marked)
 
 
 def offline_data(obs: np.ndarray, action: np.ndarray, reward: np.ndarray, next_obs: np.ndarray,
