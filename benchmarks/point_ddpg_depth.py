@@ -245,6 +245,8 @@ def one_variant(task: str, seed: int, tau: float, updates: int, cache,
     return {"reward": reward, "last_only": last_only, "tau": tau, "updates": updates,
             "gamma": ddpg.gamma, "policy_inputs": policy_inputs,
             "success_share": success_share,
+            "favoured_share": (found[-1].option.policy.info or {}).get("favoured_share")
+            if hasattr(found[-1].option.policy, "info") else None,
             "discovery_seconds": round(seconds, 1),
             "sets_at_rest": set_centres(task, [d.option for d in found], observe_block),
             **{k: v for k, v in summary.items() if k.startswith(("option", "corridor"))},

@@ -96,6 +96,7 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
     bridge = trials.final_obs[:, BLOCK_Z] < DROPPED_BELOW
     return {"cut": cut, "tau": tau, "train_steps": train_steps, "cut_k": k_cut,
             "success_share": success_share,
+            "favoured_share": (option.policy.info or {}).get("favoured_share"),
             "cut_set_share": float(in_set.mean()),
             "cut_set_dropped_share": float(dropped[in_set].mean()) if in_set.any() else None,
             "dropped_in_cut_set": float(in_set[dropped].mean()) if dropped.any() else None,

@@ -228,3 +228,17 @@ def test_a_success_share_draws_that_share_of_each_minibatch_from_the_favoured_ro
     np.testing.assert_array_equal(uniform[0][0], again[0][0])   # no rows: uniform as before
     with pytest.raises(ConfigError, match="success_share must be in"):
         DDPGConfig(success_share=1.0)
+
+
+def test_a_success_share_fit_records_what_it_favoured():
+    """In the corridor data every transition is its own segment, so the transitions leading
+    into the set are the entries alone: the tenth whose next state is in it."""
+    rng = np.random.default_rng(0)
+    data = continuous_corridor_data(rng)
+    config = DDPGConfig(**{**TINY.__dict__, "train_steps": 50, "success_share": 0.25})
+    learner = DDPGPolicyLearner((0.0,), (1.0,), (-1.0,), (1.0,), config, bounds=(0.0, 1.0))
+    option, _ = build_option(data, lambda x: x[:, 0], 10, learner, orient="none",
+                             reward="goal", rng=rng)
+    entries = np.mean(data.next_obs[:, 0] < option.threshold)
+    assert option.policy.info["favoured_share"] == pytest.approx(entries)
+    assert 0.05 < entries < 0.15

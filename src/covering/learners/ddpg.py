@@ -90,6 +90,7 @@ class DDPG:
         self.actor_optimiser = adam(self.actor.parameters(), config.actor_lr)
         self.critic_optimiser = adam(self.critic.parameters(), config.critic_lr)
         self.updates = 0
+        self.favoured_share = None   # the data share success_share drew from, once fitted
 
     @property
     def obs_dim(self) -> int:
@@ -158,7 +159,9 @@ class DDPG:
         """`steps` (default `config.train_steps`) updates on minibatches drawn uniformly from a
         fixed dataset; a terminal transition does not bootstrap, and `bounds` clip the targets.
         With `config.success_share` > 0 and the data's `continues`, that share of each
-        minibatch comes from the transitions that lead to a terminal one (`leading_to`).
+        minibatch comes from the transitions that lead into the terminal set: each entry (a
+        terminal transition from a state that was not) and the `success_horizon` before it
+        (`leading_to`); `favoured_share` records how much of the data that is.
         Returns the critic loss of each update."""
         action = np.asarray(action)
         data = offline_data(obs, action.reshape(len(action), -1) if action.ndim == 1 else action,
@@ -168,7 +171,10 @@ class DDPG:
         config = self.config
         favoured = None
         if config.success_share > 0 and continues is not None:
-            favoured = leading_to(terminal, continues, config.success_horizon)
+            terminal, continues = np.asarray(terminal, bool), np.asarray(continues, bool)
+            was_inside = np.r_[False, terminal[:-1] & continues[:-1]]
+            favoured = leading_to(terminal & ~was_inside, continues, config.success_horizon)
+            self.favoured_share = len(favoured) / len(terminal)
         return [self.update(*batch, generator, bounds=bounds)[0]
                 for batch in data.minibatches(config.batch_size, steps, generator, favoured,
                                               config.success_share)]
@@ -295,5 +301,6 @@ class DDPGPolicyLearner:
                                   generator, bounds=self.bounds, continues=data.continues)
         tail = losses[-max(1, len(losses) // 10):]
         return ActorPolicy(ddpg, info={"updates": ddpg.updates,
-                                       "final_loss": float(np.mean(tail))},
+                                       "final_loss": float(np.mean(tail)),
+                                       "favoured_share": ddpg.favoured_share},
                            columns=self.columns)
