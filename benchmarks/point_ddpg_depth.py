@@ -33,15 +33,15 @@ import numpy as np  # noqa: E402
 from common import parse_ddpg_variant, report  # noqa: E402
 
 from covering.config import PointRunConfig  # noqa: E402
+from covering.config.point import POINT_F_INPUTS  # noqa: E402
 from covering.envs.point.layouts import LAYOUTS  # noqa: E402
 from covering.experiments.point import point_figure4_data  # noqa: E402
 from covering.point_discovery import build_point_option, discover_point_options  # noqa: E402
 
 
-def set_centres(task: str, options, observe_block: bool, points: int = 20000) -> list:
-    """Where each option's set lies with the robot at rest: the share of `points` free
-    positions (random headings, no velocity, the block where it starts) in the set, and
-    their mean (x, y)."""
+def rest_observations(task: str, observe_block: bool, points: int) -> np.ndarray:
+    """(points, obs_dim) observations of the robot at rest at `points` free positions
+    (generator 0): random headings, no velocity, time 0, the block where it starts."""
     import gymnasium as gym
 
     from covering.experiments.point import ENV_IDS
@@ -53,6 +53,14 @@ def set_centres(task: str, options, observe_block: bool, points: int = 20000) ->
     xy = LAYOUTS[task].sample_free(rng, points, 0.5)
     obs = np.tile(start, (points, 1))
     obs[:, :2], obs[:, 2], obs[:, 3:6] = xy, rng.uniform(-np.pi, np.pi, points), 0.0
+    return obs
+
+
+def set_centres(task: str, options, observe_block: bool, points: int = 20000) -> list:
+    """Where each option's set lies with the robot at rest: the share of `points` free
+    positions (`rest_observations`) in the set, and their mean (x, y)."""
+    obs = rest_observations(task, observe_block, points)
+    xy = obs[:, :2]
     centres = []
     for option in options:
         inside = option.termination(obs)
@@ -107,24 +115,16 @@ def critic_map(task: str, option, observe_block: bool, points: int = 20000) -> l
     A critic that has learned the corridor grows along it towards the set; one that has
     generalised through a wall is high in the start's cell. Only a policy fitted in this
     process has its critic (saved options keep the actor)."""
-    import gymnasium as gym
     import torch
 
-    from covering.experiments.point import ENV_IDS
     from covering.point_discovery import TIME_COLUMN, corridor_distance
 
-    env = gym.make(ENV_IDS[task], **({"observe_block": True} if observe_block else {}))
-    start, _ = env.reset(seed=0)
-    env.close()
     layout, policy = LAYOUTS[task], option.policy
-    rng = np.random.default_rng(0)
-    xy = layout.sample_free(rng, points, 0.5)
-    obs = np.tile(start, (points, 1))
-    obs[:, :2], obs[:, 2], obs[:, 3:6] = xy, rng.uniform(-np.pi, np.pi, points), 0.0
-    cells = [tuple(c) for c in layout.cell_of(xy)]
-    unique = sorted(set(cells))
+    obs = rest_observations(task, observe_block, points)
+    xy = obs[:, :2].copy()
+    unique, cell = np.unique(layout.cell_of(xy), axis=0, return_inverse=True)
+    cell = cell.ravel()
     along = corridor_distance(layout, np.array([layout.centre(i, j) for i, j in unique]))
-    distance = dict(zip(unique, along, strict=True))
     rows = []
     for t in (0.0, 1.0):
         obs[:, TIME_COLUMN] = t
@@ -137,11 +137,11 @@ def critic_map(task: str, option, observe_block: bool, points: int = 20000) -> l
     inside = option.termination(obs)
     squares = critic_squares(layout, xy, rows, inside)
     table = []
-    for cell in sorted(unique, key=lambda c: distance[c]):
-        here = np.array([c == cell for c in cells])
-        table.append({"cell": [int(cell[0]), int(cell[1])],
-                      "centre": [round(float(v), 2) for v in layout.centre(*cell)],
-                      "along": float(distance[cell]), "set_share": float(inside[here].mean()),
+    for k in np.argsort(along, kind="stable"):
+        here = cell == k
+        table.append({"cell": [int(unique[k][0]), int(unique[k][1])],
+                      "centre": [round(float(v), 2) for v in layout.centre(*unique[k])],
+                      "along": float(along[k]), "set_share": float(inside[here].mean()),
                       "q_at_start_time": float(rows[0][here].mean()),
                       "q_mid_episode": float(rows[1][here].mean())})
     return {"cells": table, "squares": squares}
@@ -245,8 +245,7 @@ def one_variant(task: str, seed: int, tau: float, updates: int, cache,
     return {"reward": reward, "last_only": last_only, "tau": tau, "updates": updates,
             "gamma": ddpg.gamma, "policy_inputs": policy_inputs,
             "success_share": success_share,
-            "favoured_share": (found[-1].option.policy.info or {}).get("favoured_share")
-            if hasattr(found[-1].option.policy, "info") else None,
+            "favoured_share": (found[-1].option.policy.info or {}).get("favoured_share"),
             "discovery_seconds": round(seconds, 1),
             "sets_at_rest": set_centres(task, [d.option for d in found], observe_block),
             **{k: v for k, v in summary.items() if k.startswith(("option", "corridor"))},
@@ -275,7 +274,7 @@ def main() -> None:
                         help="the option policies' DDPG discount (default: the point task's, "
                              "0.99)")
     parser.add_argument("--policy-inputs", default="observation",
-                        choices=("observation", "without-time", "position"),
+                        choices=POINT_F_INPUTS,
                         help="what the option policies see (default: the whole observation, "
                              "as the sweep's)")
     parser.add_argument("--success-share", type=float, default=0.0,

@@ -211,6 +211,17 @@ def test_leading_to_marks_each_entry_and_the_steps_before_it_in_its_segment():
         leading_to(events, continues, -1)
 
 
+def test_entries_are_terminal_transitions_from_outside_the_set():
+    """One segment of 6 (rows 0-5) then one of 3 (rows 6-8): rows 1-2 end inside, so row 1
+    enters and row 2 does not; row 4 enters again; row 6 is terminal at a segment's start,
+    so it enters too."""
+    from covering.learners.offline import entries
+
+    terminal = np.array([0, 1, 1, 0, 1, 0, 1, 1, 0], dtype=bool)
+    continues = np.array([1, 1, 1, 1, 1, 0, 1, 1, 0], dtype=bool)
+    np.testing.assert_array_equal(np.flatnonzero(entries(terminal, continues)), [1, 4, 6])
+
+
 def test_a_success_share_draws_that_share_of_each_minibatch_from_the_favoured_rows():
     from covering.learners.offline import offline_data
 
@@ -221,7 +232,7 @@ def test_a_success_share_draws_that_share_of_each_minibatch_from_the_favoured_ro
                                     favoured=np.array([7, 8]), share=0.25))
     rows = torch.stack([b[0][:, 0] for b in batches]).numpy()
     assert np.isin(rows[:, -5:], [7, 8]).all()           # 5 of 20 from the favoured rows
-    assert not np.isin(rows[:, :15], [7, 8]).all()       # the rest uniform
+    assert len(np.unique(rows[:, :15])) > 90              # the rest uniform over all 100
     uniform = list(data.minibatches(20, 50, torch.Generator().manual_seed(0)))
     again = list(data.minibatches(20, 50, torch.Generator().manual_seed(0), favoured=None,
                                   share=0.25))

@@ -26,7 +26,7 @@ from torch import nn
 
 from covering.config import DDPGConfig, from_dict, to_dict
 from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
-from covering.learners.offline import leading_to, offline_data
+from covering.learners.offline import entries, leading_to, offline_data
 from covering.learners.replay import Replay
 from covering.nets import (
     ScaledInput,
@@ -171,9 +171,8 @@ class DDPG:
         config = self.config
         favoured = None
         if config.success_share > 0 and continues is not None:
-            terminal, continues = np.asarray(terminal, bool), np.asarray(continues, bool)
-            was_inside = np.r_[False, terminal[:-1] & continues[:-1]]
-            favoured = leading_to(terminal & ~was_inside, continues, config.success_horizon)
+            favoured = leading_to(entries(terminal, continues), continues,
+                                  config.success_horizon)
             self.favoured_share = len(favoured) / len(terminal)
         return [self.update(*batch, generator, bounds=bounds)[0]
                 for batch in data.minibatches(config.batch_size, steps, generator, favoured,

@@ -35,6 +35,14 @@ class OfflineData(NamedTuple):
             yield tuple(t[i] for t in self)
 
 
+def entries(terminal: np.ndarray, continues: np.ndarray) -> np.ndarray:
+    """(N,) bool: the terminal transitions whose own state was not reached by a terminal one
+    (the first transition of a segment counts as from outside)."""
+    terminal, continues = np.asarray(terminal, dtype=bool), np.asarray(continues, dtype=bool)
+    was_inside = np.r_[False, terminal[:-1] & continues[:-1]]
+    return terminal & ~was_inside
+
+
 def leading_to(events: np.ndarray, continues: np.ndarray, horizon: int) -> np.ndarray:
     """Row indices of each event transition and of the `horizon` transitions before it in
     its trajectory segment (`continues[i]` False ends a segment), in order."""
