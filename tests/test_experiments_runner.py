@@ -138,6 +138,35 @@ def test_another_sweep_cannot_write_into_a_results_dir(serial_run):
                   progress=False)
 
 
+def test_an_extended_spec_keeps_the_runs_there_and_runs_only_the_new_points(tmp_path):
+    out = tmp_path / "extended"
+    first = run_sweep(tiny_sweep(maps=("fourroom",), seeds=(0,)), out, backend="serial",
+                      progress=False)
+    before = {rid: (out / rid / "summary.json").read_text() for rid in first.finished}
+    wider = tiny_sweep(maps=("fourroom", "GridMaze-19"), seeds=(0,))
+    outcome = run_sweep(wider, out, backend="serial", resume=True, progress=False)
+    assert outcome.skipped == 2 and len(outcome.finished) == 2
+    assert set(outcome.finished).isdisjoint(before)
+    assert all((out / rid / "summary.json").read_text() == text for rid, text in before.items())
+    assert json.loads((out / "sweep.json").read_text())["runs"] == [
+        r.run_id for r in expand(wider)]
+
+
+def test_an_added_setting_at_its_old_value_keeps_run_ids(monkeypatch):
+    from covering.config import ADDED_SETTINGS, settled
+    from covering.experiments.spec import run_id
+
+    config = {"eigen": {"objective": "gdo", "lr": 0.001}, "map": "fourroom"}
+    before = run_id("eigen", config, 0, {})
+    monkeypatch.setitem(ADDED_SETTINGS, "eigen.lr", 0.001)
+    assert settled(config) == {"eigen": {"objective": "gdo"}, "map": "fourroom"}
+    assert run_id("eigen", config, 0, {}) != before   # the field is left out of the hash
+    assert run_id("eigen", config, 0, {}) == run_id(
+        "eigen", {"eigen": {"objective": "gdo"}, "map": "fourroom"}, 0, {})
+    other = {**config, "eigen": {"objective": "gdo", "lr": 0.01}}
+    assert run_id("eigen", other, 0, {}) != run_id("eigen", config, 0, {})
+
+
 def test_cli_sweep_and_report(tmp_path, capsys):
     spec = tmp_path / "cli.py"
     spec.write_text("from covering.experiments import Sweep\n"

@@ -5,6 +5,8 @@ recording policy learner, so the threshold, sets, pseudo-reward, terminal flags 
 can be checked exactly; then deep covering options discovered for real on small grids.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -509,3 +511,18 @@ def test_build_option_refuses_an_unknown_reward():
                        np.ones(4, bool))
     with pytest.raises(ConfigError, match="reward must be one of"):
         build_option(data, ColumnEigenfunction(), 30, RecordingLearner(), reward="bonus")
+
+
+def test_capped_cuts_runs_at_the_shorter_cap():
+    from covering.options import capped
+
+    option = Option(initiation=lambda o: np.ones(len(o), bool),
+                    termination=lambda o: np.zeros(len(o), bool),
+                    policy=lambda o: np.zeros(len(o), int), max_steps=500)
+    assert capped(option, 100).max_steps == 100
+    assert capped(option, 800).max_steps == 500
+    assert capped(dataclasses.replace(option, max_steps=None), 100).max_steps == 100
+    assert not capped(option, 100).stops(np.zeros((1, 2)), 99)[0]
+    assert capped(option, 100).stops(np.zeros((1, 2)), 100)[0]
+    with pytest.raises(ConfigError, match="at least 1 step"):
+        capped(option, 0)

@@ -16,13 +16,14 @@ TINY = {"episodes": 2, "max_steps": 100, "replay": 200,
 AGENTS = [{"label": "flat", "method": "flat", "options": 0},
           {"label": "base-pretrained", "method": "base-pretrained", "options": 1},
           {"label": "dco-2", "method": "dco", "options": 2}]
+CAPPED = {"label": "dco-2-cap5", "method": "dco", "options": 2, "option_steps": 5}
 
 
 @pytest.fixture(scope="module")
 def sweep_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("point") / "sweep"
     sweep = Sweep(name="point-tiny", task="point", seeds=(0,), base=TINY | {"task": "fall"},
-                  axes={"agent": AGENTS})
+                  axes={"agent": [*AGENTS, CAPPED]})
     outcome = run_sweep(sweep, out, backend="serial", progress=False)
     assert outcome.failed == {}
     return out
@@ -30,7 +31,7 @@ def sweep_dir(tmp_path_factory):
 
 def test_every_method_learns_for_the_episodes(sweep_dir):
     results = load_results(sweep_dir)
-    assert len(results.runs) == 3
+    assert len(results.runs) == 4
     for run in results.runs:
         rows = (run["dir"] / "metrics.csv").read_text().splitlines()
         assert rows[0] == "episode,episode_return,steps,goal" and len(rows) == 1 + 2
@@ -40,6 +41,16 @@ def test_every_method_learns_for_the_episodes(sweep_dir):
     metrics = dco["metrics"]
     assert len(metrics["thresholds"]) == 2
     assert 0 <= metrics["option1_reach_rate"] <= 1 and metrics["option2_picked"] >= 0
+
+
+def test_option_steps_cuts_the_agents_option_runs_not_discovery(sweep_dir):
+    runs = {r["labels"]["agent"]: r for r in load_results(sweep_dir).runs}
+    capped, uncapped = runs["dco-2-cap5"]["metrics"], runs["dco-2"]["metrics"]
+    assert capped["thresholds"] == uncapped["thresholds"]   # the same options, from the cache
+    assert capped["option1_reach_rate"] == uncapped["option1_reach_rate"]   # tries: own cap
+    durations = [capped[f"option{i}_mean_duration"] for i in (1, 2)
+                 if capped[f"option{i}_picked"]]
+    assert durations and all(1 <= d <= 5 for d in durations)
 
 
 def test_one_seed_gives_one_result(sweep_dir, tmp_path):
@@ -57,6 +68,7 @@ def test_one_seed_gives_one_result(sweep_dir, tmp_path):
     ({"task": "ant"}, "task must be one of maze, push, fall"),
     ({"method": "dco", "options": 0}, "needs options >= 1"),
     ({"replay": 10}, "replay must hold at least a minibatch"),
+    ({"option_steps": -1}, "option_steps must be >= 0"),
 ])
 def test_bad_point_configs_are_refused(fields, match):
     with pytest.raises(ConfigError, match=match):

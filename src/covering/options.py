@@ -16,6 +16,7 @@ earlier options, their termination sets are entered early, so a new set there lo
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -68,6 +69,15 @@ class Option:
         if self.max_steps is None:
             return reached
         return reached | (np.asarray(steps) >= self.max_steps)
+
+
+def capped(option: Option, steps: int) -> Option:
+    """`option` with each run cut at `steps` primitive steps, or at its own cap where that is
+    shorter."""
+    if steps < 1:
+        raise ConfigError(f"an option's cap must be at least 1 step, got {steps}")
+    cap = steps if option.max_steps is None else min(int(steps), option.max_steps)
+    return dataclasses.replace(option, max_steps=cap)
 
 
 @dataclass(frozen=True)

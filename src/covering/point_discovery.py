@@ -253,19 +253,6 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
     return DiscoveredOption(option, f, data.size, seconds)
 
 
-ADDED_SETTINGS = {"policy_inputs": "observation", "success_share": 0.0, "success_horizon": 500}
-"""Settings added after cached options existed, with the value that reproduces those options."""
-
-
-def key_dict(config) -> dict:
-    """A discovery or DDPG config as cache keys hold it: each of `ADDED_SETTINGS` left out
-    while it has its old value, so entries made before it existed are still found."""
-    from covering.config import to_dict
-
-    return {name: value for name, value in to_dict(config).items()
-            if ADDED_SETTINGS.get(name, object()) != value}
-
-
 def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg, seed: int,
                            observe_block: bool = False, log=None, progress: bool = False,
                            cache=None):
@@ -277,7 +264,7 @@ def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg,
     import functools
 
     from covering.cache import option_key
-    from covering.config import to_dict
+    from covering.config import settled, to_dict
 
     log = log or (lambda message: None)
     env = point_env_name(task, observe_block)
@@ -291,8 +278,9 @@ def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg,
         if cache is None:
             found.append(build())
             continue
-        parts = {"env": env, "discovery": key_dict(discovery), "eigen": to_dict(eigen),
-                 "ddpg": key_dict(ddpg), "seed": seed, "index": i, "previous": previous}
+        parts = {"env": env, "discovery": settled(to_dict(discovery), "discovery."),
+                 "eigen": to_dict(eigen), "ddpg": settled(to_dict(ddpg), "ddpg."),
+                 "seed": seed, "index": i, "previous": previous}
         misses = cache.misses
         found.append(cache.option(parts, env, build, {"basis": None, "policy": policy}))
         if cache.misses == misses:

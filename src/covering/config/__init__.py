@@ -14,6 +14,7 @@ Everything is imported from `covering.config` itself.
 """
 
 from covering.config.fields import (
+    ADDED_SETTINGS,
     OPTION_REWARDS,
     ORIENTATIONS,
     PINBALL_METHODS,
@@ -22,6 +23,7 @@ from covering.config.fields import (
     arg,
     from_dict,
     merge_fields,
+    settled,
     to_dict,
     with_values,
 )
@@ -49,10 +51,11 @@ from covering.config.point import (
 )
 
 __all__ = [
-    "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES", "OPTION_LEARNERS", "OPTION_REWARDS",
-    "ORIENTATIONS", "PINBALL_METHODS", "POINT_F_INPUTS", "POINT_TASKS", "WALK_ORIENTATIONS",
-    "ConfigError", "CoverTimeRunConfig", "CoverageRunConfig", "DDPGConfig", "DQNConfig",
-    "DiscoveryConfig", "EigenConfig", "EigenRunConfig", "GridSampleConfig", "OptionConfig",
-    "PinballDiscoveryConfig", "PinballRunConfig", "PointDiscoveryConfig", "PointRunConfig",
-    "QConfig", "arg", "from_dict", "merge_fields", "to_dict", "with_values",
+    "ADDED_SETTINGS", "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES", "OPTION_LEARNERS",
+    "OPTION_REWARDS", "ORIENTATIONS", "PINBALL_METHODS", "POINT_F_INPUTS", "POINT_TASKS",
+    "WALK_ORIENTATIONS", "ConfigError", "CoverTimeRunConfig", "CoverageRunConfig", "DDPGConfig",
+    "DQNConfig", "DiscoveryConfig", "EigenConfig", "EigenRunConfig", "GridSampleConfig",
+    "OptionConfig", "PinballDiscoveryConfig", "PinballRunConfig", "PointDiscoveryConfig",
+    "PointRunConfig", "QConfig", "arg", "from_dict", "merge_fields", "settled", "to_dict",
+    "with_values",
 ]

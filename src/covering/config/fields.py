@@ -64,6 +64,26 @@ def to_dict(config) -> dict:
     return out
 
 
+ADDED_SETTINGS = {"discovery.policy_inputs": "observation", "ddpg.success_share": 0.0,
+                  "ddpg.success_horizon": 500, "option_steps": 0}
+"""Settings added after results made without them existed (run ids, cached options), each by
+its dotted path with the value that reproduces those results."""
+
+
+def settled(data: dict, prefix: str = "") -> dict:
+    """`data` (a config as `to_dict` gives it, at dotted path `prefix`) as ids and cache keys
+    hold it: each of `ADDED_SETTINGS` left out while it has its old value, so an id or key
+    made before the setting existed still matches."""
+    kept = {}
+    for name, value in data.items():
+        path = f"{prefix}{name}"
+        if isinstance(value, dict):
+            kept[name] = settled(value, f"{path}.")
+        elif path not in ADDED_SETTINGS or ADDED_SETTINGS[path] != value:
+            kept[name] = value
+    return kept
+
+
 def from_dict(cls, data: dict):
     """Inverse of `to_dict`: nested dicts become nested configs, missing fields keep their
     defaults, ints given for float fields become floats; unknown keys are an error."""

@@ -88,10 +88,16 @@ class PointRunConfig:
                                                     "the time)")
     ddpg: DDPGConfig = arg(DDPGConfig(), "the option policies' DDPG (proxy settings)")
     replay: int = arg(200_000, "transitions the high level's replay holds")
+    option_steps: int = arg(0, "cap on one option run when the high level picks it, in "
+                               "primitive steps (0: the options' own cap, "
+                               "discovery.max_option_steps); discovery and the options' "
+                               "tries from the start keep their own")
 
     def __post_init__(self):
         require_choice("task", self.task, POINT_TASKS)
         require_agent_fields(self)
+        require(self.option_steps >= 0,
+                 f"option_steps must be >= 0 (0: the options' own cap), got {self.option_steps}")
         require(self.replay >= self.dqn.batch_size,
                  f"replay must hold at least a minibatch ({self.dqn.batch_size}), got "
                  f"{self.replay}")

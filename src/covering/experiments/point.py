@@ -79,6 +79,7 @@ def point_task(config: PointRunConfig, seed: int, ctx) -> dict:
     from covering.envs.point.env import observation_bounds
     from covering.envs.point.layouts import LAYOUTS
     from covering.learners.dqn import DQNHighLevel
+    from covering.options import capped
     from covering.point_discovery import (
         discover_point_options,
         point_env_name,
@@ -109,6 +110,8 @@ def point_task(config: PointRunConfig, seed: int, ctx) -> dict:
                                           observe_block=observe_block,
                                           steps=config.discovery.steps))
         summary["thresholds"] = [o.threshold for o in options]
+        if config.option_steps:
+            options = tuple(capped(o, config.option_steps) for o in options)
     low, high = observation_bounds(layout, observe_block, config.max_steps)
     agent = HierarchicalAgent(DQNHighLevel(low, high, len(PRIMITIVES) + len(options), config.dqn,
                                            seed=int(rng.integers(2**31)),

@@ -34,7 +34,14 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from covering.config import ConfigError, from_dict, merge_fields, to_dict, with_values
+from covering.config import (
+    ConfigError,
+    from_dict,
+    merge_fields,
+    settled,
+    to_dict,
+    with_values,
+)
 from covering.experiments.registry import get_task
 
 
@@ -113,8 +120,11 @@ def _slug(value) -> str:
 
 
 def run_id(task: str, config_dict: dict, seed: int, labels: dict) -> str:
-    """`<axis values>-s<seed>-<hash>`: readable, and stable for one (task, config, seed)."""
-    canonical = json.dumps({"task": task, "config": config_dict, "seed": seed}, sort_keys=True)
+    """`<axis values>-s<seed>-<hash>`: readable, and stable for one (task, config, seed). The
+    hash leaves out settings added later while they keep their old value
+    (`covering.config.settled`), so runs made before a setting existed keep their ids."""
+    canonical = json.dumps({"task": task, "config": settled(config_dict), "seed": seed},
+                           sort_keys=True)
     digest = hashlib.sha256(canonical.encode()).hexdigest()[:10]
     parts = [_slug(v) for v in labels.values()]
     return "_".join([*parts, f"s{seed}", digest])

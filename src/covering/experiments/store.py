@@ -78,13 +78,16 @@ class ResultsStore:
 
     def prepare(self, sweep_record: dict, run_ids: list[str], resume: bool) -> list[str]:
         """Check DIR may take this sweep, record it, clear unfinished runs; returns the ids of
-        the runs already complete."""
+        the runs already complete. A spec extended with new points (an added agent, say)
+        takes the folder of its earlier self: each earlier run keeps its id, and only the new
+        ones run."""
         record = {**sweep_record, "runs": run_ids}
         path = self.root / "sweep.json"
         done = [r for r in run_ids if is_complete(self.root / r)]
         if path.is_file():
             previous = read_json(path)
-            if previous.get("name") != record["name"] or previous.get("runs") != run_ids:
+            earlier = previous.get("runs", [])
+            if previous.get("name") != record["name"] or not set(earlier) <= set(run_ids):
                 raise StoreError(f"{self.root} holds results of another sweep "
                                  f"({previous.get('name')!r}, {len(previous.get('runs', []))} "
                                  "runs) or of an edited spec: choose another --out")
