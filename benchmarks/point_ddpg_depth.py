@@ -209,7 +209,7 @@ def one_variant(task: str, seed: int, tau: float, updates: int, cache,
                 reward: str = "goal", n_options: int = 3, last_only: bool = False,
                 gamma: float | None = None, coverage: bool = False,
                 policy_inputs: str = "observation", critic: bool = False,
-                success_share: float = 0.0) -> dict:
+                success_share: float = 0.0, return_bound: bool = False) -> dict:
     """The run's options with DDPG at `tau`, `updates` and `gamma` (default: the point
     task's) and the option `reward`; with `last_only`, the options before the last are the
     sweep's own (its reward and DDPG), so the last one has the sweep's data, f and set, and
@@ -217,7 +217,7 @@ def one_variant(task: str, seed: int, tau: float, updates: int, cache,
     config = PointRunConfig(task=task)
     ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=updates,
                                gamma=config.ddpg.gamma if gamma is None else gamma,
-                               success_share=success_share)
+                               success_share=success_share, return_bound=return_bound)
     discovery = dataclasses.replace(config.discovery, option_reward=reward,
                                     policy_inputs=policy_inputs)
     observe_block = config.observe_block and bool(LAYOUTS[task].block_axes)
@@ -244,7 +244,7 @@ def one_variant(task: str, seed: int, tau: float, updates: int, cache,
         extra["critic_map"] = critic_map(task, found[-1].option, observe_block)
     return {"reward": reward, "last_only": last_only, "tau": tau, "updates": updates,
             "gamma": ddpg.gamma, "policy_inputs": policy_inputs,
-            "success_share": success_share,
+            "success_share": success_share, "return_bound": return_bound,
             "favoured_share": (found[-1].option.policy.info or {}).get("favoured_share"),
             "discovery_seconds": round(seconds, 1),
             "sets_at_rest": set_centres(task, [d.option for d in found], observe_block),
@@ -280,6 +280,9 @@ def main() -> None:
     parser.add_argument("--success-share", type=float, default=0.0,
                         help="share of each DDPG minibatch from the transitions leading into "
                              "the set (default 0: uniform, the point task's)")
+    parser.add_argument("--return-bound", action="store_true",
+                        help="DDPG targets raised to the data's own return (ddpg.return_bound; "
+                             "default off, the point task's)")
     parser.add_argument("--critic-map", action="store_true",
                         help="with --last-only: the last option's critic, cell by cell")
     parser.add_argument("--plot", default=None,
@@ -300,7 +303,8 @@ def main() -> None:
     cache = DiscoveryCache(args.cache) if args.cache else None
     results = [one_variant(args.task, args.seed, tau, updates, cache, args.reward,
                            args.options, args.last_only, args.gamma, args.coverage,
-                           args.policy_inputs, args.critic_map, args.success_share)
+                           args.policy_inputs, args.critic_map, args.success_share,
+                           args.return_bound)
                for tau, updates in args.variants]
 
     def reach(r, i):
@@ -324,6 +328,8 @@ def main() -> None:
             parts.append(f"policy {r['policy_inputs']}")
         if r["success_share"]:
             parts.append(f"success share {r['success_share']}")
+        if r.get("return_bound"):
+            parts.append("return bound")
         return ", ".join(parts)
 
     lines += [f"| {label(r)} | "
@@ -360,6 +366,7 @@ def main() -> None:
            {"task": args.task, "seed": args.seed, "reward": args.reward,
             "options": args.options, "last_only": args.last_only, "gamma": args.gamma,
             "policy_inputs": args.policy_inputs, "success_share": args.success_share,
+            "return_bound": args.return_bound,
             "cache": bool(args.cache)}, "\n".join(lines))
 
 

@@ -61,7 +61,8 @@ CUTS = {"gap": gap_percentile, "sd": lambda values, k: tail_percentile(values)}
 
 def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, cut: str,
                    dropped: np.ndarray, tau: float, train_steps: int,
-                   save: str | None = None, success_share: float = 0.0) -> dict:
+                   save: str | None = None, success_share: float = 0.0,
+                   return_bound: bool = False) -> dict:
     """Option 1 with its set cut by `cut` on f's `oriented` values over `data`, its DDPG
     policy, 20 runs from the start: how many arrive, and of those how many with the block
     dropped into the chasm (the bridge built) and how many with the robot fallen in. With
@@ -75,7 +76,7 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
     )
 
     ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=train_steps,
-                               success_share=success_share)
+                               success_share=success_share, return_bound=return_bound)
     starts = data.obs[segment_starts(data)]
     k_cut = CUTS[cut](oriented, k)
     option, _ = build_option(data, f, k_cut, option_learner(data, config.discovery, ddpg),
@@ -95,7 +96,7 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
                                 observe_block=True)
     bridge = trials.final_obs[:, BLOCK_Z] < DROPPED_BELOW
     return {"cut": cut, "tau": tau, "train_steps": train_steps, "cut_k": k_cut,
-            "success_share": success_share,
+            "success_share": success_share, "return_bound": return_bound,
             "favoured_share": (option.policy.info or {}).get("favoured_share"),
             "cut_set_share": float(in_set.mean()),
             "cut_set_dropped_share": float(dropped[in_set].mean()) if in_set.any() else None,
@@ -110,7 +111,8 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
 
 def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None,
              cut: str = "gap", variants: tuple = ((0.001, 20000),),
-             save: str | None = None, success_share: float = 0.0) -> dict:
+             save: str | None = None, success_share: float = 0.0,
+             return_bound: bool = False) -> dict:
     config = PointRunConfig(task="fall")
     if episodes is not None:
         config = dataclasses.replace(config, discovery=dataclasses.replace(
@@ -130,7 +132,8 @@ def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None
     in_chasm = np.array([layout.rows[i][j] == "C" for i, j in layout.cell_of(data.obs[:, :2])])
     episode = np.cumsum(np.r_[True, ~data.continues[:-1]])
     fits = [fit_cut_option(data, f, values, k, seed, config, cut, dropped, tau, n,
-                           save and f"{save}/seed{seed}-tau{tau}-updates{n}", success_share)
+                           save and f"{save}/seed{seed}-tau{tau}-updates{n}", success_share,
+                           return_bound)
             for tau, n in variants] if fit else []
     return {"fits": fits, "states": int(data.size), "dropped_states": int(dropped.sum()),
             "dropped_episodes": len(set(episode[dropped].tolist())),
@@ -163,13 +166,17 @@ def main() -> None:
     parser.add_argument("--success-share", type=float, default=0.0,
                         help="share of each DDPG minibatch from the transitions leading into "
                              "the set (default 0: uniform, the point task's)")
+    parser.add_argument("--return-bound", action="store_true",
+                        help="DDPG targets raised to the data's own return (ddpg.return_bound; "
+                             "default off, the point task's)")
     parser.add_argument("--save", default=None,
                         help="with --fit, write each fitted option under this directory")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
     results = {str(seed): one_seed(seed, args.k, args.fit, args.episodes, args.cut,
-                                   tuple(args.variants), args.save, args.success_share)
+                                   tuple(args.variants), args.save, args.success_share,
+                                   args.return_bound)
                for seed in args.seeds}
     lines = ["| seed | block dropped: states (episodes) | f there | f elsewhere | threshold | "
              "set share | of it, block dropped | of it, robot in the chasm | starts in the set |",
@@ -196,7 +203,8 @@ def main() -> None:
     report(args.out, args.json, results, {"k": args.k, "seeds": args.seeds, "fit": args.fit,
                                           "cut": args.cut, "variants": args.variants,
                                           "episodes": args.episodes or 200,
-                                      "success_share": args.success_share},
+                                          "success_share": args.success_share,
+                                          "return_bound": args.return_bound},
            "\n".join(lines))
 
 

@@ -253,3 +253,66 @@ def test_a_success_share_fit_records_what_it_favoured():
     entries = np.mean(data.next_obs[:, 0] < option.threshold)
     assert option.policy.info["favoured_share"] == pytest.approx(entries)
     assert 0.05 < entries < 0.15
+
+
+def test_segment_returns_stop_at_a_terminal_transition_and_a_segments_end():
+    """Rows 0-3 one segment, rows 4-6 another; gamma 0.5. Row 2 is terminal, so the reward
+    of row 3 does not reach it; row 3 ends its segment, so row 5's reward does not reach
+    row 3."""
+    from covering.learners.offline import segment_returns
+
+    reward = np.array([0, 0, 1, 1, 0, 1, 0], dtype=float)
+    terminal = np.array([0, 0, 1, 0, 0, 0, 0], dtype=bool)
+    continues = np.array([1, 1, 1, 0, 1, 1, 0], dtype=bool)
+    np.testing.assert_allclose(segment_returns(reward, terminal, continues, 0.5),
+                               [0.25, 0.5, 1, 1, 0.5, 1, 0])
+    with pytest.raises(ValueError, match="one shape"):
+        segment_returns(reward, terminal[:3], continues, 0.5)
+
+
+def drifting_walks(rng, segments=40, length=150):
+    """Walks of the continuous corridor from x = 1 with actions uniform in [-1, 0.6] (a slow
+    drift down), the set x < 0.1 terminal, +1 on entering it."""
+    obs = np.empty((segments, length))
+    action = rng.uniform(-1, 0.6, size=(segments, length))
+    x = np.ones(segments)
+    for t in range(length):
+        obs[:, t] = x
+        x = continuous_corridor_step(x, action[:, t])
+    next_obs = np.c_[obs[:, 1:], x]
+    continues = np.ones((segments, length), dtype=bool)
+    continues[:, -1] = False
+    terminal = next_obs < 0.1
+    reward = (terminal & (obs >= 0.1)).astype(float)
+    obs, reward, next_obs, terminal, continues = (
+        a.ravel() for a in (obs, reward, next_obs, terminal, continues))
+    return obs, action.reshape(-1, 1), reward, next_obs, terminal, continues
+
+
+def test_the_return_bound_carries_a_far_sets_value_back_in_few_updates():
+    """After 300 updates the plain critic still underrates the far states (the set's value
+    has not propagated); with the data's returns as a floor it is near the optimal
+    Q(x, -1) = gamma^(n - 1), n the steps of 0.05 to below 0.1, everywhere."""
+    obs, action, reward, next_obs, terminal, continues = drifting_walks(
+        np.random.default_rng(0))
+    xs = np.linspace(0.2, 1.0, 9)
+    optimal = 0.99 ** np.floor((xs - 0.1) / 0.05 + 1e-9)
+    errors = {}
+    for bound in (False, True):
+        config = DDPGConfig(**{**TINY.__dict__, "gamma": 0.99, "train_steps": 300,
+                               "return_bound": bound})
+        ddpg = DDPG(np.zeros(1), np.ones(1), -np.ones(1), np.ones(1), config,
+                    generator=torch.Generator().manual_seed(0))
+        ddpg.fit_offline(obs[:, None], action, reward, next_obs[:, None], terminal,
+                         torch.Generator().manual_seed(1), bounds=(0.0, 1.0),
+                         continues=continues)
+        with torch.no_grad():
+            q = ddpg.critic(torch.tensor(xs[:, None], dtype=torch.float32),
+                            -torch.ones(len(xs), 1)).numpy().ravel()
+        errors[bound] = np.abs(q - optimal).mean()
+    assert errors[True] < 0.15 and errors[True] < 0.5 * errors[False]
+    with pytest.raises(ValueError, match="needs rewards >= 0"):
+        DDPG(np.zeros(1), np.ones(1), -np.ones(1), np.ones(1), config,
+             generator=torch.Generator().manual_seed(0)).fit_offline(
+            obs[:, None], action, -reward, next_obs[:, None], terminal,
+            torch.Generator().manual_seed(1), continues=continues)

@@ -132,6 +132,12 @@ class DDPGConfig:
                                     "transitions that lead into the termination set (within "
                                     "success_horizon steps of entering it; 0: uniform)")
     success_horizon: int = arg(500, "steps before entering the set that success_share favours")
+    return_bound: bool = arg(False, "offline: raise each critic target to at least the data's "
+                                    "own discounted return from that transition (what the "
+                                    "behaviour got, a lower bound on the optimal value), so "
+                                    "a far set's value reaches the states that led to it in "
+                                    "one update, not one step per pass; needs rewards >= 0 "
+                                    "(the goal reward)")
 
     def __post_init__(self):
         require(0 <= self.success_share < 1,

@@ -26,7 +26,7 @@ from torch import nn
 
 from covering.config import DDPGConfig, from_dict, to_dict
 from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
-from covering.learners.offline import entries, leading_to, offline_data
+from covering.learners.offline import entries, leading_to, offline_data, segment_returns
 from covering.learners.replay import Replay
 from covering.nets import (
     ScaledInput,
@@ -122,9 +122,11 @@ class DDPG:
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor,
                discount: torch.Tensor, next_obs: torch.Tensor, generator: torch.Generator,
-               bounds: tuple[float, float] | None = None) -> tuple[float, float]:
+               bounds: tuple[float, float] | None = None,
+               floor: torch.Tensor | None = None) -> tuple[float, float]:
         """One critic and one actor step on a minibatch (module docstring); returns the two
-        losses. `bounds` clip the targets where the values are known to lie in a range."""
+        losses. `floor` raises each target to at least its value (a known lower bound), and
+        `bounds` then clip the targets where the values are known to lie in a range."""
         config = self.config
         with torch.no_grad():
             next_action = self.actor_target(next_obs)
@@ -136,6 +138,8 @@ class DDPG:
                 next_action = torch.maximum(torch.minimum(next_action, self.action_bounds[1]),
                                             self.action_bounds[0])
             targets = reward + discount * self.critic_target(next_obs, next_action)
+            if floor is not None:
+                targets = torch.maximum(targets, floor)
             if bounds is not None:
                 targets.clamp_(*bounds)
         critic_loss = nn.functional.mse_loss(self.critic(obs, action), targets)
@@ -161,7 +165,9 @@ class DDPG:
         With `config.success_share` > 0 and the data's `continues`, that share of each
         minibatch comes from the transitions that lead into the terminal set: each entry (a
         terminal transition from a state that was not) and the `success_horizon` before it
-        (`leading_to`); `favoured_share` records how much of the data that is.
+        (`leading_to`); `favoured_share` records how much of the data that is. With
+        `config.return_bound` and `continues`, each target is at least the data's own
+        discounted return from its transition (`segment_returns`).
         Returns the critic loss of each update."""
         action = np.asarray(action)
         data = offline_data(obs, action.reshape(len(action), -1) if action.ndim == 1 else action,
@@ -174,9 +180,19 @@ class DDPG:
             favoured = leading_to(entries(terminal, continues), continues,
                                   config.success_horizon)
             self.favoured_share = len(favoured) / len(terminal)
-        return [self.update(*batch, generator, bounds=bounds)[0]
-                for batch in data.minibatches(config.batch_size, steps, generator, favoured,
-                                              config.success_share)]
+        floor = None
+        if config.return_bound and continues is not None:
+            if np.min(reward) < 0:
+                raise ValueError("ddpg.return_bound needs rewards >= 0 (the data's return is "
+                                 "then a lower bound on the value): use the goal reward, or "
+                                 "leave return_bound off")
+            floor = torch.as_tensor(segment_returns(reward, terminal, continues,
+                                                    config.gamma), dtype=torch.float32)
+        losses = []
+        for i in data.rows(config.batch_size, steps, generator, favoured, config.success_share):
+            losses.append(self.update(*(t[i] for t in data), generator, bounds=bounds,
+                                      floor=None if floor is None else floor[i])[0])
+        return losses
 
     def train_online(self, env, steps: int, rng: np.random.Generator,
                      generator: torch.Generator, *, learning_starts: int = 1000,

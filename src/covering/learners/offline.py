@@ -25,14 +25,21 @@ class OfflineData(NamedTuple):
         """`steps` minibatches (obs, action, reward, discount, next_obs), each drawn
         uniformly with replacement; with `favoured` row indices and a `share` in (0, 1), that
         share of each minibatch is drawn uniformly from those rows instead."""
+        for i in self.rows(batch_size, steps, generator, favoured, share):
+            yield tuple(t[i] for t in self)
+
+    def rows(self, batch_size: int, steps: int, generator: torch.Generator,
+             favoured: np.ndarray | None = None, share: float = 0.0) -> Iterator[torch.Tensor]:
+        """The row indices of `minibatches`, one tensor per minibatch."""
         n = len(self.reward)
         extra = 0 if favoured is None or len(favoured) == 0 else round(share * batch_size)
-        rows = None if extra == 0 else torch.as_tensor(np.asarray(favoured, dtype=np.int64))
+        chosen = None if extra == 0 else torch.as_tensor(np.asarray(favoured, dtype=np.int64))
         for _ in range(steps):
             i = torch.randint(n, (batch_size - extra,), generator=generator)
             if extra:
-                i = torch.cat([i, rows[torch.randint(len(rows), (extra,), generator=generator)]])
-            yield tuple(t[i] for t in self)
+                i = torch.cat([i, chosen[torch.randint(len(chosen), (extra,),
+                                                       generator=generator)]])
+            yield i
 
 
 def entries(terminal: np.ndarray, continues: np.ndarray) -> np.ndarray:
@@ -61,6 +68,25 @@ def leading_to(events: np.ndarray, continues: np.ndarray, horizon: int) -> np.nd
             marked[i] = True
             left -= 1
     return np.flatnonzero(marked)
+
+
+def segment_returns(reward: np.ndarray, terminal: np.ndarray, continues: np.ndarray,
+                    gamma: float) -> np.ndarray:
+    """(N,) float: each transition's discounted return in the data itself, up to the first
+    terminal transition at or after it, or the end of its trajectory segment
+    (`continues[i]` False ends one): G_i = r_i + gamma * G_(i+1), with nothing after a
+    terminal transition or a segment's end."""
+    reward = np.asarray(reward, dtype=np.float64)
+    if not reward.shape == np.shape(terminal) == np.shape(continues):
+        raise ValueError(f"need reward, terminal and continues of one shape, got "
+                         f"{reward.shape}, {np.shape(terminal)} and {np.shape(continues)}")
+    stop = np.asarray(terminal, dtype=bool) | ~np.asarray(continues, dtype=bool)
+    returns = np.empty_like(reward)
+    later = 0.0
+    for i in range(len(reward) - 1, -1, -1):
+        later = reward[i] + (0.0 if stop[i] else gamma * later)
+        returns[i] = later
+    return returns
 
 
 def offline_data(obs: np.ndarray, action: np.ndarray, reward: np.ndarray, next_obs: np.ndarray,
