@@ -112,14 +112,15 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
 def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None,
              cut: str = "gap", variants: tuple = ((0.001, 20000),),
              save: str | None = None, success_share: float = 0.0,
-             return_bound: bool = False) -> dict:
+             return_bound: bool = False, action_repeat: int = 1) -> dict:
     config = PointRunConfig(task="fall")
-    if episodes is not None:
-        config = dataclasses.replace(config, discovery=dataclasses.replace(
-            config.discovery, episodes=episodes))
+    config = dataclasses.replace(config, discovery=dataclasses.replace(
+        config.discovery, episodes=episodes or config.discovery.episodes,
+        action_repeat=action_repeat))
     discovery = config.discovery
     rng = np.random.default_rng([seed, 7, 0])
-    data = sample_point("fall", discovery.episodes, discovery.steps, rng, observe_block=True)
+    data = sample_point("fall", discovery.episodes, discovery.steps, rng, observe_block=True,
+                        action_repeat=discovery.action_repeat)
     f, _ = train_eigenfunction(data, config.eigen, seed=int(rng.integers(2**31)),
                                columns=f_columns(discovery.f_inputs, data.obs.shape[1]))
     values = f(data.obs)
@@ -166,6 +167,9 @@ def main() -> None:
     parser.add_argument("--success-share", type=float, default=0.0,
                         help="share of each DDPG minibatch from the transitions leading into "
                              "the set (default 0: uniform, the point task's)")
+    parser.add_argument("--action-repeat", type=int, default=1,
+                        help="steps the random behaviour holds each primitive action "
+                             "(discovery.action_repeat; default 1, the point task's)")
     parser.add_argument("--return-bound", action="store_true",
                         help="DDPG targets raised to the data's own return (ddpg.return_bound; "
                              "default off, the point task's)")
@@ -176,7 +180,7 @@ def main() -> None:
     args = parser.parse_args()
     results = {str(seed): one_seed(seed, args.k, args.fit, args.episodes, args.cut,
                                    tuple(args.variants), args.save, args.success_share,
-                                   args.return_bound)
+                                   args.return_bound, args.action_repeat)
                for seed in args.seeds}
     lines = ["| seed | block dropped: states (episodes) | f there | f elsewhere | threshold | "
              "set share | of it, block dropped | of it, robot in the chasm | starts in the set |",
@@ -204,7 +208,8 @@ def main() -> None:
                                           "cut": args.cut, "variants": args.variants,
                                           "episodes": args.episodes or 200,
                                           "success_share": args.success_share,
-                                          "return_bound": args.return_bound},
+                                          "return_bound": args.return_bound,
+                                          "action_repeat": args.action_repeat},
            "\n".join(lines))
 
 

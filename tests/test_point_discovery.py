@@ -71,6 +71,24 @@ def test_sample_point_shapes_segments_and_determinism():
         sample_point("maze", 0, 1, np.random.default_rng(0))
 
 
+def test_an_action_repeat_holds_each_random_action_and_walks_further():
+    """With action_repeat 5, rows 5i to 5i + 4 of an episode share one action and the next
+    block draws a new one; held actions carry the robot further from the start."""
+    held = sample_point("maze", 2, 50, np.random.default_rng(0), action_repeat=5)
+    blocks = held.action.reshape(2, 10, 5, 2)
+    assert (blocks == blocks[:, :, :1]).all()
+    assert (np.abs(np.diff(blocks[:, :, 0], axis=1)) > 0).all()
+    fresh = sample_point("maze", 20, 200, np.random.default_rng(1))
+    longer = sample_point("maze", 20, 200, np.random.default_rng(1), action_repeat=20)
+
+    def reach(data):
+        return np.linalg.norm(data.obs[:, :2] - data.obs[:1, :2], axis=1).reshape(20, -1).max(1)
+
+    assert np.median(reach(longer)) > 1.3 * np.median(reach(fresh))   # 2.3 against 1.6
+    with pytest.raises(ValueError, match="action_repeat must be at least 1"):
+        sample_point("maze", 1, 1, np.random.default_rng(0), action_repeat=0)
+
+
 def test_reach_trials_of_an_option_that_drives_east():
     """An option that drives along +x (the start faces a random way: turn first) and ends
     past x = 3: reached every time, in a few dozen steps; a cap of 2 steps reaches nothing."""

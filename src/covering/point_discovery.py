@@ -29,14 +29,16 @@ from covering.types import Transitions
 
 def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator, *,
                  options: tuple = (), starts: str = "fixed", observe_block: bool = False,
-                 progress: bool = False) -> Transitions:
+                 action_repeat: int = 1, progress: bool = False) -> Transitions:
     """`episodes` episodes of `steps` steps of the uniform random behaviour in `task`: at
-    every decision a uniform choice among a primitive (one uniformly random action) and each
-    option whose initiation set holds the state (run until its termination set or its cap).
-    An episode that reaches the goal ends there. Actions are (N, 2) floats, the primitive ones
-    taken inside options too."""
+    every decision a uniform choice among a primitive (one uniformly random action, held for
+    `action_repeat` steps) and each option whose initiation set holds the state (run until
+    its termination set or its cap). An episode that reaches the goal ends there. Actions are
+    (N, 2) floats, the primitive ones taken inside options too."""
     if episodes < 1 or steps < 1:
         raise ValueError(f"episodes and steps must be positive, got {episodes} and {steps}")
+    if action_repeat < 1:
+        raise ValueError(f"action_repeat must be at least 1, got {action_repeat}")
     if starts not in ("fixed", "uniform"):
         raise ValueError(f"starts must be fixed or uniform, got {starts!r}")
     env = PointEnv(task, observe_block=observe_block)
@@ -49,13 +51,16 @@ def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator,
             reset_options = {"xy": env.layout.sample_free(rng, 1, margin=ROBOT_RADIUS + 0.05)[0]}
         current, _ = env.reset(seed=int(rng.integers(2**31)), options=reset_options)
         running, ran = None, 0   # the option being run, and its steps so far
+        held = 0                 # steps the primitive's action has left
         for t in range(steps):
-            if running is None:
+            if running is None and held == 0:
                 choices = [None, *(o for o in options if o.initiation(current[None])[0])]
                 pick = int(rng.integers(len(choices))) if len(choices) > 1 else 0
                 running, ran = choices[pick], 0
+                if running is None:
+                    action, held = rng.uniform(low, high), action_repeat
             if running is None:
-                action = rng.uniform(low, high)
+                held -= 1
             else:
                 action = np.clip(running.policy(current[None])[0], low, high)
             nxt, _, terminated, _, _ = env.step(action)
@@ -238,7 +243,7 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
     started = time.perf_counter()
     rng = np.random.default_rng([seed, 7, index])
     data = sample_point(task, discovery.episodes, discovery.steps, rng, options=options,
-                        observe_block=observe_block)
+                        observe_block=observe_block, action_repeat=discovery.action_repeat)
     f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)),
                                    columns=f_columns(discovery.f_inputs, data.obs.shape[1]))
     option, f = build_option(data, f, discovery.k, option_learner(data, discovery, ddpg),

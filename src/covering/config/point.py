@@ -41,6 +41,8 @@ class PointDiscoveryConfig:
                                         "of late states cannot be reached), the whole "
                                         "observation, or the position (x, y) alone",
                         choices=POINT_F_INPUTS)
+    action_repeat: int = arg(1, "steps the random behaviour holds each primitive action (1: "
+                                "a new one every step, Algorithm 1's uniform random walk)")
     policy_inputs: str = arg("observation", "what the option policies see: the whole "
                                             "observation, the observation without its time "
                                             "feature, or the position (x, y) alone",
@@ -51,6 +53,8 @@ class PointDiscoveryConfig:
         require_choice("policy_inputs", self.policy_inputs, POINT_F_INPUTS)
         require(self.episodes > 0 and self.steps > 0,
                  f"episodes and steps must be positive, got {self.episodes} and {self.steps}")
+        require(self.action_repeat >= 1,
+                 f"action_repeat must be at least 1, got {self.action_repeat}")
         require_percentile(self.k)
         require_choice("orient", self.orient, ORIENTATIONS)
         require_choice("option_reward", self.option_reward, OPTION_REWARDS)
