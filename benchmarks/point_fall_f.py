@@ -56,7 +56,8 @@ def tail_percentile(values: np.ndarray, sds: float = 3.0) -> float:
     return 100.0 * float(np.mean(values < values.mean() - sds * values.std()))
 
 
-CUTS = {"gap": gap_percentile, "sd": lambda values, k: tail_percentile(values)}
+CUTS = {"gap": gap_percentile, "sd": lambda values, k: tail_percentile(values),
+        "k": lambda values, k: k}   # Algorithm 1's own: the k-th percentile
 
 
 def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, cut: str,
@@ -157,7 +158,8 @@ def main() -> None:
     parser.add_argument("--fit", action="store_true",
                         help="also fit option 1 on the set --cut gives")
     parser.add_argument("--cut", choices=sorted(CUTS), default="gap",
-                        help="the set rule --fit tries (default: gap)")
+                        help="the set rule --fit tries: f's largest gap in its lowest k%%, its "
+                             "3-sd tail, or the k-th percentile itself (default: gap)")
     parser.add_argument("--variants", type=parse_ddpg_variant, nargs="+",
                         default=[(0.001, 20000)],
                         help="DDPG settings of the fits, tau:updates (default: the point "
