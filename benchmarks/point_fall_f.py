@@ -63,7 +63,7 @@ CUTS = {"gap": gap_percentile, "sd": lambda values, k: tail_percentile(values),
 def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, cut: str,
                    dropped: np.ndarray, tau: float, train_steps: int,
                    save: str | None = None, success_share: float = 0.0,
-                   return_bound: bool = False) -> dict:
+                   return_bound: bool = False, bc_alpha: float = 0.0) -> dict:
     """Option 1 with its set cut by `cut` on f's `oriented` values over `data`, its DDPG
     policy, 20 runs from the start: how many arrive, and of those how many with the block
     dropped into the chasm (the bridge built) and how many with the robot fallen in. With
@@ -77,7 +77,8 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
     )
 
     ddpg = dataclasses.replace(config.ddpg, tau=tau, train_steps=train_steps,
-                               success_share=success_share, return_bound=return_bound)
+                               success_share=success_share, return_bound=return_bound,
+                               bc_alpha=bc_alpha)
     starts = data.obs[segment_starts(data)]
     k_cut = CUTS[cut](oriented, k)
     option, _ = build_option(data, f, k_cut, option_learner(data, config.discovery, ddpg),
@@ -98,6 +99,7 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
     bridge = trials.final_obs[:, BLOCK_Z] < DROPPED_BELOW
     return {"cut": cut, "tau": tau, "train_steps": train_steps, "cut_k": k_cut,
             "success_share": success_share, "return_bound": return_bound,
+            "bc_alpha": bc_alpha,
             "favoured_share": (option.policy.info or {}).get("favoured_share"),
             "cut_set_share": float(in_set.mean()),
             "cut_set_dropped_share": float(dropped[in_set].mean()) if in_set.any() else None,
@@ -113,7 +115,8 @@ def fit_cut_option(data, f, oriented: np.ndarray, k: float, seed: int, config, c
 def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None,
              cut: str = "gap", variants: tuple = ((0.001, 20000),),
              save: str | None = None, success_share: float = 0.0,
-             return_bound: bool = False, action_repeat: int = 1) -> dict:
+             return_bound: bool = False, action_repeat: int = 1,
+             bc_alpha: float = 0.0) -> dict:
     config = PointRunConfig(task="fall")
     config = dataclasses.replace(config, discovery=dataclasses.replace(
         config.discovery, episodes=episodes or config.discovery.episodes,
@@ -135,7 +138,7 @@ def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None
     episode = np.cumsum(np.r_[True, ~data.continues[:-1]])
     fits = [fit_cut_option(data, f, values, k, seed, config, cut, dropped, tau, n,
                            save and f"{save}/seed{seed}-tau{tau}-updates{n}", success_share,
-                           return_bound)
+                           return_bound, bc_alpha)
             for tau, n in variants] if fit else []
     return {"fits": fits, "states": int(data.size), "dropped_states": int(dropped.sum()),
             "dropped_episodes": len(set(episode[dropped].tolist())),
@@ -172,6 +175,9 @@ def main() -> None:
     parser.add_argument("--action-repeat", type=int, default=1,
                         help="steps the random behaviour holds each primitive action "
                              "(discovery.action_repeat; default 1, the point task's)")
+    parser.add_argument("--bc-alpha", type=float, default=0.0,
+                        help="TD3+BC's alpha for the option policies (ddpg.bc_alpha; default "
+                             "0, plain DDPG, the point task's)")
     parser.add_argument("--return-bound", action="store_true",
                         help="DDPG targets raised to the data's own return (ddpg.return_bound; "
                              "default off, the point task's)")
@@ -182,7 +188,7 @@ def main() -> None:
     args = parser.parse_args()
     results = {str(seed): one_seed(seed, args.k, args.fit, args.episodes, args.cut,
                                    tuple(args.variants), args.save, args.success_share,
-                                   args.return_bound, args.action_repeat)
+                                   args.return_bound, args.action_repeat, args.bc_alpha)
                for seed in args.seeds}
     lines = ["| seed | block dropped: states (episodes) | f there | f elsewhere | threshold | "
              "set share | of it, block dropped | of it, robot in the chasm | starts in the set |",
@@ -211,7 +217,8 @@ def main() -> None:
                                           "episodes": args.episodes or 200,
                                           "success_share": args.success_share,
                                           "return_bound": args.return_bound,
-                                          "action_repeat": args.action_repeat},
+                                          "action_repeat": args.action_repeat,
+                                          "bc_alpha": args.bc_alpha},
            "\n".join(lines))
 
 

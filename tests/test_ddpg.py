@@ -316,3 +316,23 @@ def test_the_return_bound_carries_a_far_sets_value_back_in_few_updates():
              generator=torch.Generator().manual_seed(0)).fit_offline(
             obs[:, None], action, -reward, next_obs[:, None], terminal,
             torch.Generator().manual_seed(1), continues=continues)
+
+
+def test_td3_bc_keeps_the_actor_near_the_datas_actions():
+    """The one-step problem again, but the data only holds actions near a = -s (a poor
+    behaviour): with a small bc_alpha the actor copies it; plain DDPG leaves it."""
+    rng = np.random.default_rng(0)
+    obs = rng.uniform(-1, 1, size=(2000, 1))
+    action = np.clip(-obs + 0.05 * rng.standard_normal((2000, 1)), -1, 1)
+    reward = -((action - obs / 2) ** 2)[:, 0]
+    gaps = {}
+    for alpha in (0.0, 0.05):
+        ddpg = DDPG(-np.ones(1), np.ones(1), -np.ones(1), np.ones(1),
+                    DDPGConfig(**{**TINY.__dict__, "bc_alpha": alpha}),
+                    generator=torch.Generator().manual_seed(0))
+        ddpg.fit_offline(obs, action, reward, obs, np.ones(2000, bool),
+                         torch.Generator().manual_seed(1))
+        gaps[alpha] = np.abs(ddpg.actions(STATES) + STATES).mean()
+    assert gaps[0.05] < 0.15 < gaps[0.0]
+    with pytest.raises(ConfigError, match="bc_alpha must be >= 0"):
+        DDPGConfig(bc_alpha=-1.0)

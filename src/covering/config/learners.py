@@ -132,6 +132,10 @@ class DDPGConfig:
                                     "transitions that lead into the termination set (within "
                                     "success_horizon steps of entering it; 0: uniform)")
     success_horizon: int = arg(500, "steps before entering the set that success_share favours")
+    bc_alpha: float = arg(0.0, "TD3+BC (Fujimoto & Gu 2021): the actor's loss becomes "
+                                "-alpha Q(s, mu(s)) / mean |Q| + ((mu(s) - a) / half-width)^2, "
+                                "which keeps an offline actor near the data's actions (the "
+                                "paper's 2.5); 0: plain DDPG")
     return_bound: bool = arg(False, "offline: raise each critic target to at least the data's "
                                     "own discounted return from that transition (what the "
                                     "behaviour got, a lower bound on the optimal value), so "
@@ -140,6 +144,7 @@ class DDPGConfig:
                                     "(the goal reward)")
 
     def __post_init__(self):
+        require(self.bc_alpha >= 0, f"bc_alpha must be >= 0 (0: plain DDPG), got {self.bc_alpha}")
         require(0 <= self.success_share < 1,
                  f"success_share must be in [0, 1), got {self.success_share}")
         require(self.success_horizon >= 0,

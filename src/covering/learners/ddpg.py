@@ -146,7 +146,14 @@ class DDPG:
         self.critic_optimiser.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_optimiser.step()
-        actor_loss = -self.critic(obs, self.actor(obs)).mean()
+        chosen = self.actor(obs)
+        q = self.critic(obs, chosen)
+        if config.bc_alpha > 0:   # TD3+BC: Q scaled by its mean size, plus the data's action
+            half = self.actor.action_half
+            actor_loss = (-config.bc_alpha / q.abs().mean().detach().clamp_min(1e-6) * q.mean()
+                          + (((chosen - action) / half) ** 2).mean())
+        else:
+            actor_loss = -q.mean()
         self.actor_optimiser.zero_grad(set_to_none=True)
         actor_loss.backward()
         self.actor_optimiser.step()
