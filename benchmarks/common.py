@@ -95,3 +95,13 @@ def option_setup(args):
     cache = None if args.cache is None else DiscoveryCache(args.cache)
     return (load_config("pinball_medium_gp1"), EigenConfig(eta=1.0), QConfig(),
             PinballDiscoveryConfig(k=args.k, f_inputs=args.f_inputs), cache)
+
+
+def add_option_ddpg_args(parser) -> None:
+    """The flags of the point benchmarks that change how an option's DDPG fits offline."""
+    parser.add_argument("--success-share", type=float, default=0.0,
+                        help="share of each DDPG minibatch from the transitions leading into "
+                             "the set (default 0: uniform, the point task's)")
+    parser.add_argument("--return-bound", action="store_true",
+                        help="DDPG targets raised to the data's own return (ddpg.return_bound; "
+                             "default off, the point task's)")

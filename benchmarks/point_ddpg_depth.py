@@ -30,7 +30,7 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
-from common import parse_ddpg_variant, report  # noqa: E402
+from common import add_option_ddpg_args, parse_ddpg_variant, report  # noqa: E402
 
 from covering.config import PointRunConfig  # noqa: E402
 from covering.config.point import POINT_F_INPUTS  # noqa: E402
@@ -277,12 +277,7 @@ def main() -> None:
                         choices=POINT_F_INPUTS,
                         help="what the option policies see (default: the whole observation, "
                              "as the sweep's)")
-    parser.add_argument("--success-share", type=float, default=0.0,
-                        help="share of each DDPG minibatch from the transitions leading into "
-                             "the set (default 0: uniform, the point task's)")
-    parser.add_argument("--return-bound", action="store_true",
-                        help="DDPG targets raised to the data's own return (ddpg.return_bound; "
-                             "default off, the point task's)")
+    add_option_ddpg_args(parser)
     parser.add_argument("--critic-map", action="store_true",
                         help="with --last-only: the last option's critic, cell by cell")
     parser.add_argument("--plot", default=None,

@@ -30,7 +30,7 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
-from common import parse_ddpg_variant, report  # noqa: E402
+from common import add_option_ddpg_args, parse_ddpg_variant, report  # noqa: E402
 
 from covering.config import PointRunConfig  # noqa: E402
 from covering.eigenfunction import train_eigenfunction  # noqa: E402
@@ -169,18 +169,13 @@ def main() -> None:
                              "task's 0.001:20000)")
     parser.add_argument("--episodes", type=int, default=None,
                         help="discovery episodes (default: the point task's, 200)")
-    parser.add_argument("--success-share", type=float, default=0.0,
-                        help="share of each DDPG minibatch from the transitions leading into "
-                             "the set (default 0: uniform, the point task's)")
+    add_option_ddpg_args(parser)
     parser.add_argument("--action-repeat", type=int, default=1,
                         help="steps the random behaviour holds each primitive action "
                              "(discovery.action_repeat; default 1, the point task's)")
     parser.add_argument("--bc-alpha", type=float, default=0.0,
                         help="TD3+BC's alpha for the option policies (ddpg.bc_alpha; default "
                              "0, plain DDPG, the point task's)")
-    parser.add_argument("--return-bound", action="store_true",
-                        help="DDPG targets raised to the data's own return (ddpg.return_bound; "
-                             "default off, the point task's)")
     parser.add_argument("--save", default=None,
                         help="with --fit, write each fitted option under this directory")
     parser.add_argument("--json", action="store_true")
