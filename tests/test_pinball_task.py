@@ -36,7 +36,7 @@ def test_every_method_learns_for_the_episodes(sweep_dir):
     assert len(results.runs) == 3
     for run in results.runs:
         rows = (run["dir"] / "metrics.csv").read_text().splitlines()
-        assert rows[0] == "episode,episode_return,steps,goal" and len(rows) == 1 + 3
+        assert rows[0] == "episode,episode_return,steps,goal,options" and len(rows) == 1 + 3
         metrics = run["metrics"]
         assert -0.2 - 1e-9 <= metrics["mean_return"] <= 10
     dco = next(r for r in results.runs if r["labels"]["agent"] == "dco-2")

@@ -34,7 +34,7 @@ def test_every_method_learns_for_the_episodes(sweep_dir):
     assert len(results.runs) == 4
     for run in results.runs:
         rows = (run["dir"] / "metrics.csv").read_text().splitlines()
-        assert rows[0] == "episode,episode_return,steps,goal" and len(rows) == 1 + 2
+        assert rows[0] == "episode,episode_return,steps,goal,options" and len(rows) == 1 + 2
         # a step pays at least -1 (the distance over the largest distance), the goal 8000
         assert run["metrics"]["mean_return"] >= -100 - 1e-9
     dco = next(r for r in results.runs if r["labels"]["agent"] == "dco-2")

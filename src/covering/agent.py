@@ -9,6 +9,10 @@ agent then makes one SMDP update with the option's discounted return R and durat
 - Reaching the goal ends the episode: the target does not bootstrap.
 - A time limit truncates the episode: the target still bootstraps from s'.
 
+The action set can grow mid-training (online discovery, `covering.online`): `add_option`
+appends an option and gives the high level one more action, whose values start at the mean of
+the primitives' values in every state, and changes no existing value.
+
 The high level is a parameter (`HighLevel`): Fourier-basis Q-learning (`FourierHighLevel`,
 Pinball, the paper's) or a double DQN over a replay of SMDP transitions (`DQNHighLevel`, the
 point tasks). The primitive actions are a list of what the environment takes (Pinball's
@@ -18,6 +22,7 @@ such actions too, so one loop serves both.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -73,6 +78,11 @@ class HighLevel(Protocol):
         """One SMDP transition: R, then `discount` (gamma^tau, 0 at the goal) to s'."""
         ...
 
+    def add_action(self, n_primitives: int) -> None:
+        """One more action, last, valued at the mean of the first `n_primitives` actions in
+        every state; every existing action keeps its values."""
+        ...
+
 
 class FourierHighLevel:
     """Linear SMDP Q-learning over a Fourier basis (the paper's Pinball high level)."""
@@ -89,6 +99,9 @@ class FourierHighLevel:
 
     def learn(self, features, choice, discounted, discount, next_features, next_available):
         self.q.update(features, choice, discounted, discount, next_features, next_available)
+
+    def add_action(self, n_primitives: int) -> None:
+        self.q.add_action(n_primitives)
 
 
 class HierarchicalAgent:
@@ -118,6 +131,13 @@ class HierarchicalAgent:
     def option_summary(self) -> list[dict]:
         return [r.summary() for r in self.records]
 
+    def add_option(self, option: Option) -> None:
+        """Add `option` to the action set, last (online discovery); see the module docstring
+        for how its values start."""
+        self.high.add_action(self.n_primitives)
+        self.options = (*self.options, option)
+        self.records.append(OptionRecord())
+
 
 def run_option(env, option: Option, obs: np.ndarray, gamma: float):
     """Run `option` from obs until its termination set, its duration cap
@@ -140,8 +160,11 @@ def run_option(env, option: Option, obs: np.ndarray, gamma: float):
 
 
 def run_episode(env, agent: HierarchicalAgent, rng: np.random.Generator, *,
-                learn: bool = True, seed: int | None = None) -> EpisodeResult:
-    """One episode of epsilon-greedy SMDP learning (no learning if `learn` is False)."""
+                learn: bool = True, seed: int | None = None,
+                between: Callable[[], bool] | None = None) -> EpisodeResult:
+    """One episode of epsilon-greedy SMDP learning (no learning if `learn` is False).
+    `between` is called after each decision's update, before the next choice, and returns
+    True when it changed the agent's options (online discovery adds them there)."""
     high = agent.high
     gamma = high.gamma
     obs, _ = env.reset(seed=seed)
@@ -168,6 +191,8 @@ def run_episode(env, agent: HierarchicalAgent, rng: np.random.Generator, *,
         if learn:
             discount = 0.0 if terminated else gamma**tau
             high.learn(features, choice, discounted, discount, next_features, next_available)
+        if between is not None and between():
+            next_available = agent.available(next_obs)
         if terminated or truncated:
             return EpisodeResult(episode_return, steps, bool(terminated), decisions)
         obs, features, available = next_obs, next_features, next_available

@@ -39,7 +39,8 @@ from covering.learners.qlearning import FourierPolicyLearner
 from covering.options import DiscoveredOption, Option, PolicyLearner, build_option
 from covering.types import Transitions
 
-__all__ = ["DiscoveredOption", "discover_pinball_options", "sample_pinball"]
+__all__ = ["DiscoveredOption", "discover_pinball_options", "pinball_online_builder",
+           "sample_pinball"]
 
 
 def pinball_basis(config: PinballConfig, order: int) -> FourierBasis:
@@ -198,9 +199,18 @@ def build_pinball_option(config: PinballConfig, options: tuple[Option, ...],
         reference = data if index == 0 else sample_pinball(
             config, (), discovery.trajectories, discovery.trajectory_length,
             np.random.default_rng([seed, 7, 0]))[0]
+    return pinball_option(config, data, f, discovery, learner, np.random.default_rng(
+        [seed, 8, index]), index, started, reference=reference, log=log)
+
+
+def pinball_option(config: PinballConfig, data: Transitions, f, discovery: PinballDiscoveryConfig,
+                   learner: PolicyLearner, rng: np.random.Generator, index: int,
+                   started: float, *, reference: Transitions | None = None,
+                   log=None) -> DiscoveredOption:
+    """Step 3 for option `index` (Algorithm 1 on `data` and its f, with the discovery
+    settings), offline and online alike; `started` is when its work began."""
     option, f = build_option(data, f, discovery.k, learner, orient=discovery.orient,
-                             start_obs=config.start_state[None],
-                             rng=np.random.default_rng([seed, 8, index]),
+                             start_obs=config.start_state[None], rng=rng,
                              reward=discovery.option_reward, max_steps=discovery.option_cap,
                              reference=reference)
     if log is not None:
@@ -208,6 +218,24 @@ def build_pinball_option(config: PinballConfig, options: tuple[Option, ...],
         log(f"option {index + 1}: {data.size} transitions, threshold {option.threshold:.4f}, "
             f"policy {fit}, {time.perf_counter() - started:.1f} s in all")
     return DiscoveredOption(option, f, data.size, time.perf_counter() - started)
+
+
+def pinball_online_builder(config: PinballConfig, discovery: PinballDiscoveryConfig,
+                           eigen: EigenConfig, learner: PolicyLearner, seed: int, *, log=None):
+    """Online discovery's `build` for Pinball (`covering.online`): option `index` learns f on
+    the agent's transitions from its own generator (seed, 17, index), then is built as
+    offline (`pinball_option`)."""
+
+    def build(data: Transitions, options: tuple[Option, ...], index: int) -> DiscoveredOption:
+        started = time.perf_counter()
+        rng = np.random.default_rng([seed, 17, index])
+        f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)),
+                                       columns=discovery.f_columns)
+        if log is not None:
+            log(f"option {index + 1}: f learned in {stats['seconds']:.1f} s")
+        return pinball_option(config, data, f, discovery, learner, rng, index, started, log=log)
+
+    return build
 
 
 def discover_pinball_options(n_options: int, *, config: PinballConfig | str = "pinball_medium_gp1",

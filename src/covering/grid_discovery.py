@@ -8,6 +8,7 @@ Then two measurements: the Figure 4 coverage protocol and the random-walk cover 
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,6 +63,29 @@ def discover_grid_options(grid: GridMap, n_options: int, *, eigen: EigenConfig =
         found.append(DiscoveredOption(tabulate(built, grid, discovery.obs), f, built.threshold,
                                       train_stats))
     return found
+
+
+def grid_online_builder(grid: GridMap, *, eigen: EigenConfig = EigenConfig(),
+                        option: OptionConfig = OptionConfig(), obs_kind: str = "xy",
+                        seed: int = 0):
+    """Online discovery's `build` on a grid (`covering.online`): option `index` learns f on
+    the agent's transitions (their cells looked up from the observations) from its own
+    generator (seed, 17, index), then Algorithm 1 with the tabular off-policy learner, as
+    offline."""
+    from covering.options import DiscoveredOption as Discovered
+
+    index = ObservationIndex(cell_observations(grid, obs_kind))
+    learner = TabularQLearner(index, alpha=option.alpha, gamma=option.gamma, sweeps=option.sweeps)
+
+    def build(data, options, i: int) -> Discovered:
+        started = time.perf_counter()
+        data = data._replace(state=index(data.obs), next_state=index(data.next_obs))
+        rng = np.random.default_rng([seed, 17, i])
+        f, _ = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)))
+        built, f = build_option(data, f, option.k, learner, orient=option.orient, rng=rng)
+        return Discovered(built, f, data.size, time.perf_counter() - started)
+
+    return build
 
 
 def visited_fraction(grid: GridMap, *walk_cells: np.ndarray) -> float:

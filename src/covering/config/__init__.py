@@ -37,6 +37,7 @@ from covering.config.grid import (
     OptionConfig,
 )
 from covering.config.learners import OBJECTIVES, DDPGConfig, DQNConfig, EigenConfig, QConfig
+from covering.config.online import ONLINE_DATA, OnlineConfig
 from covering.config.pinball import (
     F_INPUTS,
     OPTION_LEARNERS,
@@ -51,11 +52,11 @@ from covering.config.point import (
 )
 
 __all__ = [
-    "ADDED_SETTINGS", "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES", "OPTION_LEARNERS",
-    "OPTION_REWARDS", "ORIENTATIONS", "PINBALL_METHODS", "POINT_F_INPUTS", "POINT_TASKS",
-    "WALK_ORIENTATIONS", "ConfigError", "CoverTimeRunConfig", "CoverageRunConfig", "DDPGConfig",
-    "DQNConfig", "DiscoveryConfig", "EigenConfig", "EigenRunConfig", "GridSampleConfig",
-    "OptionConfig", "PinballDiscoveryConfig", "PinballRunConfig", "PointDiscoveryConfig",
-    "PointRunConfig", "QConfig", "arg", "from_dict", "merge_fields", "settled", "to_dict",
-    "with_values",
+    "ADDED_SETTINGS", "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES", "ONLINE_DATA",
+    "OPTION_LEARNERS", "OPTION_REWARDS", "ORIENTATIONS", "PINBALL_METHODS", "POINT_F_INPUTS",
+    "POINT_TASKS", "WALK_ORIENTATIONS", "ConfigError", "CoverTimeRunConfig", "CoverageRunConfig",
+    "DDPGConfig", "DQNConfig", "DiscoveryConfig", "EigenConfig", "EigenRunConfig",
+    "GridSampleConfig", "OnlineConfig", "OptionConfig", "PinballDiscoveryConfig",
+    "PinballRunConfig", "PointDiscoveryConfig", "PointRunConfig", "QConfig", "arg", "from_dict",
+    "merge_fields", "settled", "to_dict", "with_values",
 ]

@@ -36,7 +36,7 @@ def require_choice(name: str, value, choices) -> None:
     require(value in choices, f"{name} must be one of {', '.join(choices)}, got {value!r}")
 
 
-PINBALL_METHODS = ("flat", "base-pretrained", "dco")
+PINBALL_METHODS = ("flat", "base-pretrained", "dco", "dco-online")
 
 
 def require_agent_fields(run) -> None:
@@ -67,7 +67,7 @@ def to_dict(config) -> dict:
 ADDED_SETTINGS = {"discovery.policy_inputs": "observation", "discovery.action_repeat": 1,
                   "ddpg.success_share": 0.0,
                   "ddpg.success_horizon": 500, "ddpg.return_bound": False, "ddpg.bc_alpha": 0.0,
-                  "option_steps": 0}
+                  "option_steps": 0, "online.option_interval": 2000, "online.data": "all"}
 """Settings added after results made without them existed (run ids, cached options), each by
 its dotted path with the value that reproduces those results."""
 
@@ -80,7 +80,9 @@ def settled(data: dict, prefix: str = "") -> dict:
     for name, value in data.items():
         path = f"{prefix}{name}"
         if isinstance(value, dict):
-            kept[name] = settled(value, f"{path}.")
+            inner = settled(value, f"{path}.")
+            if inner or not value:   # a table of added settings alone goes with them
+                kept[name] = inner
         elif path not in ADDED_SETTINGS or ADDED_SETTINGS[path] != value:
             kept[name] = value
     return kept

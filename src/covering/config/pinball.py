@@ -16,6 +16,7 @@ from covering.config.fields import (
     require_percentile,
 )
 from covering.config.learners import EigenConfig, QConfig
+from covering.config.online import OnlineConfig
 
 OPTION_LEARNERS = ("fitted-q", "sgd", "cells")
 F_INPUTS = {"state": None, "position": (0, 1)}   # -> the observation columns f reads
@@ -92,16 +93,23 @@ class PinballRunConfig:
     then learn the task for `episodes` episodes (the `pinball` task of `covering sweep`)."""
 
     method: str = arg("dco", "flat (primitives only), base-pretrained (flat, first trained on "
-                             "the reward for as many episodes as discovery sampled) or dco",
+                             "the reward for as many episodes as discovery sampled), dco "
+                             "(options discovered first) or dco-online (options discovered "
+                             "while learning, from the agent's own transitions)",
                       choices=PINBALL_METHODS)
-    options: int = arg(3, "options to discover (dco); base-pretrained pretrains for "
-                          "options x trajectories episodes")
+    options: int = arg(3, "options to discover (dco; dco-online: the most it builds); "
+                          "base-pretrained pretrains for options x trajectories episodes")
     env: str = arg("pinball_medium_gp1", "Pinball configuration: bundled name or .cfg path")
     episodes: int = arg(100, "episodes of learning the task")
     max_steps: int = arg(1000, "time limit of an episode (truncation, not termination)")
     discovery: PinballDiscoveryConfig = arg(PinballDiscoveryConfig(), "offline discovery")
     eigen: EigenConfig = arg(EigenConfig(eta=1.0), "how f is learned (the paper: eta = 1)")
     q: QConfig = arg(QConfig(), "Fourier Q-learning of the agent and the option policies")
+    online: OnlineConfig = arg(OnlineConfig(), "dco-online: when options are built, and from "
+                                               "what (discovery's sampling settings unused)")
 
     def __post_init__(self):
         require_agent_fields(self)
+        require(self.method != "dco-online" or self.discovery.orient != "farthest-primitive",
+                "orient farthest-primitive needs walks over primitives alone, which online "
+                "discovery does not sample: choose away, toward, none or farthest")

@@ -1,18 +1,30 @@
 """What the domain tasks share once their agent exists: pretraining on the reward
-(base-pretrained), then the episodes of learning the task, each recorded in metrics.csv."""
+(base-pretrained), then the episodes of learning the task, each recorded in metrics.csv, with
+online discovery adding options on the way (dco-online)."""
 
 from __future__ import annotations
 
+import csv
+import io
 import time
 
 import numpy as np
 
+from covering.io import atomic_write_text
+
+OPTION_COLUMNS = ("episode", "option", "picked", "reached", "cut", "steps")
+"""options.csv: per episode and option, its picks, arrivals in its termination set, runs cut
+short by the goal or the time limit, and primitive steps run."""
+
 
 def learn_task(env, agent, rng: np.random.Generator, ctx, *, episodes: int, seed: int,
-               pretraining: int, started: float) -> dict:
+               pretraining: int, started: float, online=None) -> dict:
     """`pretraining` episodes on the reward (not recorded), then `episodes` recorded ones
-    (episode, return, steps, goal). Returns the summary: pretraining and total seconds since
-    `started`, mean and final (last 10) returns, the goal rate, and each option's record."""
+    (episode, return, steps, goal, options held), while `online` (a
+    `covering.online.OnlineDiscovery`, or None) builds options between decisions. Writes each
+    episode's option records to options.csv where the run has a directory. Returns the
+    summary: pretraining and total seconds since `started`, mean and final (last 10) returns,
+    the goal rate, each option's record, and online discovery's."""
     from covering.agent import run_episode
 
     for _ in range(pretraining):
@@ -20,23 +32,46 @@ def learn_task(env, agent, rng: np.random.Generator, ctx, *, episodes: int, seed
     if pretraining:
         ctx.log(f"pretrained on the reward for {pretraining} episodes")
     summary = {"pretraining_seconds": time.perf_counter() - started}
-    returns, goals = [], []
+    between = None
+    if online is not None:
+        env, between = online.wrap(env), online.between
+    returns, goals, option_rows = [], [], []
     env.reset(seed=seed)
     for episode in range(episodes):
-        result = run_episode(env, agent, rng)
+        before = [(r.picked, r.reached, r.cut, r.steps) for r in agent.records]
+        result = run_episode(env, agent, rng, between=between)
         returns.append(result.episode_return)
         goals.append(result.terminated)
         ctx.record(episode=episode + 1, episode_return=result.episode_return,
-                   steps=result.steps, goal=int(result.terminated))
+                   steps=result.steps, goal=int(result.terminated), options=len(agent.options))
+        for i, record in enumerate(agent.records):
+            old = before[i] if i < len(before) else (0, 0, 0, 0)
+            now = (record.picked, record.reached, record.cut, record.steps)
+            option_rows.append((episode + 1, i + 1, *(a - b for a, b in zip(now, old,
+                                                                             strict=True))))
         if (episode + 1) % 10 == 0:
             ctx.log(f"episode {episode + 1}: mean return of the last 10 "
                     f"{np.mean(returns[-10:]):.3f}, goal rate {np.mean(goals[-10:]):.1f}")
     summary.update({
         "mean_return": float(np.mean(returns)),
         "final_return": float(np.mean(returns[-10:])),
+        "last100_return": float(np.mean(returns[-100:])),
         "goal_rate": float(np.mean(goals)),
         "seconds": time.perf_counter() - started,
     })
     for i, record in enumerate(agent.option_summary()):
         summary.update({f"option{i + 1}_{k}": v for k, v in record.items()})
+    if online is not None:
+        summary.update(online.summary())
+    if ctx.directory is not None and option_rows:
+        write_option_rows(ctx.directory / "options.csv", option_rows)
     return summary
+
+
+def write_option_rows(path, rows) -> None:
+    """options.csv (`OPTION_COLUMNS`), written atomically."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(OPTION_COLUMNS)
+    writer.writerows(rows)
+    atomic_write_text(path, buffer.getvalue())

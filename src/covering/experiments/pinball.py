@@ -58,11 +58,19 @@ def figure4_data(config, options, rng: np.random.Generator, directory, length: i
 
 
 def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
-    """Discover options (dco) or pretrain (base-pretrained), then learn Pinball's task."""
+    """Discover options (dco) or pretrain (base-pretrained), then learn Pinball's task; or
+    learn it while discovering options from the agent's own transitions (dco-online)."""
     from covering.agent import HierarchicalAgent
-    from covering.discovery import discover_pinball_options, pinball_basis, policy_record
+    from covering.discovery import (
+        discover_pinball_options,
+        option_learner,
+        pinball_basis,
+        pinball_online_builder,
+        policy_record,
+    )
     from covering.envs.pinball.config import load_config
     from covering.envs.pinball.physics import N_ACTIONS
+    from covering.online import OnlineDiscovery
     from covering.saved_options import save_options
 
     pinball = load_config(config.env)
@@ -86,8 +94,22 @@ def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
     agent = HierarchicalAgent.fourier(basis, N_ACTIONS, options, config.q)
     pretraining = (config.options * config.discovery.trajectories
                    if config.method == "base-pretrained" else 0)
+    online = None
+    if config.method == "dco-online":
+        build = pinball_online_builder(pinball, config.discovery, config.eigen,
+                                       option_learner(basis, config.discovery, config.q),
+                                       seed, log=ctx.log)
+        online = OnlineDiscovery(agent, build, config.options, config.online)
     summary.update(learn_task(env, agent, rng, ctx, episodes=config.episodes, seed=seed,
-                              pretraining=pretraining, started=started))
+                              pretraining=pretraining, started=started, online=online))
+    if online is not None and online.found:
+        options = tuple(d.option for d in online.found)
+        summary["thresholds"] = [o.threshold for o in options]
+        if ctx.directory is not None:
+            save_options(ctx.directory / "options", online.found, env=pinball.name,
+                         basis=basis, policy=policy_record(config.discovery, config.q))
+            summary.update(figure4_data(pinball, options, np.random.default_rng([seed, 13]),
+                                        ctx.directory))
     return summary
 
 
@@ -101,11 +123,13 @@ def pinball_figures(root, folder) -> list:
 
 
 register(Task("pinball", PinballRunConfig, pinball_task,
-              columns=("episode", "episode_return", "steps", "goal"), key="mean_return",
-              metrics=("mean_return", "final_return", "goal_rate", "coverage_without_options",
-                       "coverage_with_first_option",
+              columns=("episode", "episode_return", "steps", "goal", "options"),
+              key="mean_return",
+              metrics=("mean_return", "final_return", "last100_return", "goal_rate",
+                       "coverage_without_options", "coverage_with_first_option",
                        *(f"option{i}_{k}" for i in (1, 2, 3)
                          for k in ("picked", "reached_fraction", "reached_fraction_uncut",
                                    "mean_duration"))),
-              timing=("seconds", "pretraining_seconds"),
+              timing=("seconds", "pretraining_seconds", "discovery_seconds",
+                      "option_seconds"),
               curves=(("episode", "episode_return"),), figures=pinball_figures))

@@ -137,7 +137,8 @@ def point_figures(root, folder) -> list:
 
 
 register(Task("point", PointRunConfig, point_task,
-              columns=("episode", "episode_return", "steps", "goal"), key="mean_return",
+              columns=("episode", "episode_return", "steps", "goal", "options"),
+              key="mean_return",
               metrics=("mean_return", "final_return", "goal_rate", "corridor_without_5",
                        "corridor_with_5",
                        *(f"option{i}_{k}" for i in (1, 2, 3)

@@ -98,6 +98,16 @@ class LinearQ:
     def values(self, phi: np.ndarray) -> np.ndarray:
         return phi @ self.weights.T
 
+    def add_action(self, n_primitives: int) -> None:
+        """Append an action whose weights are the mean of the first `n_primitives` actions':
+        its value is their mean value in every state (linear in the weights), and the other
+        actions' weights are untouched."""
+        if not 1 <= n_primitives <= self.weights.shape[0]:
+            raise ValueError(f"n_primitives must be in [1, {self.weights.shape[0]}], got "
+                             f"{n_primitives}")
+        new = self.weights[:n_primitives].mean(axis=0, keepdims=True)
+        self.weights = np.concatenate([self.weights, new])
+
     def act(self, phi: np.ndarray, available: np.ndarray, rng: np.random.Generator,
             epsilon: float | None = None) -> int:
         """Epsilon-greedy over the available actions; ties go to a uniformly random one."""
