@@ -83,6 +83,48 @@ def test_options_are_available_only_in_their_initiation_set():
     np.testing.assert_array_equal(agent.available(np.array([3.0])), [True, True, False])
 
 
+class CountingOption:
+    """An option whose initiation set counts the times it is asked."""
+
+    def __init__(self, limit: float):
+        self.option, self.asked = go_right_until(limit), 0
+
+    def initiation(self, obs):
+        self.asked += 1
+        return self.option.initiation(obs)
+
+
+@pytest.mark.parametrize("weights, asked, choice", [
+    ([[2.0], [1.0], [0.0], [0.5]], 0, 0),   # a primitive is best: no option asked
+    ([[0.0], [1.0], [5.0], [0.5]], 1, 1),   # the best option is unavailable: asked, passed over
+    ([[0.0], [1.0], [0.5], [5.0]], 1, 3),   # the best option is available: asked once
+], ids=["primitive best", "best option unavailable", "best option available"])
+def test_a_greedy_choice_asks_as_few_initiation_sets_as_it_needs(weights, asked, choice):
+    blocked, open_ = CountingOption(0.5), CountingOption(5.0)   # x = 1: outside, inside
+    basis = FourierBasis([0.0], [5.0], order=0)
+    agent = HierarchicalAgent.fourier(basis, 2, (blocked, open_), QConfig(epsilon=0.0))
+    agent.high.q.weights[:] = weights
+    available = agent.available(np.array([1.0]))
+    assert agent.high.act(agent.high.features(np.array([1.0])), available,
+                          np.random.default_rng(0)) == choice
+    assert blocked.asked + open_.asked == asked
+    np.testing.assert_array_equal(np.asarray(available), [True, True, False, True])
+    assert blocked.asked == 1 and open_.asked == 1            # each asked once at most
+
+
+def test_a_lazy_mask_gives_the_same_choices_and_targets_as_a_full_one():
+    from covering.agent import Availability
+    from covering.learners.qlearning import best_available
+
+    rng = np.random.default_rng(0)
+    options = tuple(go_right_until(limit) for limit in (1.0, 2.0, 3.0, 4.0))
+    for _ in range(200):
+        q = rng.integers(0, 4, size=6).astype(float)       # many ties
+        lazy = Availability(2, options, np.array([rng.uniform(0, 5)]))
+        full = np.asarray(Availability(2, options, lazy.obs))
+        np.testing.assert_array_equal(best_available(q, lazy), best_available(q, full))
+
+
 def test_option_summary():
     env = TimeLimit(Corridor(), max_episode_steps=100)
     agent = agent_that_picks_the_option(go_right_until(3.0))

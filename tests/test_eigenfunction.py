@@ -351,6 +351,18 @@ def test_load_refuses_bad_sign_or_eigenvalues(change, small_eig, tmp_path):
         Eigenfunction.load(tmp_path)
 
 
+def test_a_few_observations_give_what_a_large_batch_gives(small_eig, tworoom):
+    """Up to SMALL_BATCH rows are evaluated in numpy (for agents, one state at a time)."""
+    from covering.eigenfunction import SMALL_BATCH
+
+    obs = np.tile(cell_observations(tworoom, "xy"), (3, 1))
+    assert len(obs) > SMALL_BATCH                      # the whole set goes through torch
+    whole = small_eig(obs)
+    one_by_one = np.concatenate([small_eig(obs[i:i + 1]) for i in range(len(obs))])
+    np.testing.assert_allclose(one_by_one, whole, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(small_eig.flipped()(obs[:3]), -whole[:3], rtol=1e-5, atol=1e-6)
+
+
 def test_evaluating_no_observations_gives_an_empty_f(small_eig):
     assert small_eig(np.zeros((0, 2), dtype=np.float32)).shape == (0,)
 

@@ -70,7 +70,7 @@ def test_a_new_action_starts_at_the_primitives_mean_and_changes_no_other_value()
     np.testing.assert_allclose(after[:, 3], before[:, :2].mean(axis=1))
     np.testing.assert_array_equal(q.weights[3], [2.0, 1.0, 1.0])   # by hand
     assert len(agent.records) == 2
-    assert agent.available(np.array([3.5])).tolist() == [True, True, False, True]
+    assert np.asarray(agent.available(np.array([3.5]))).tolist() == [True, True, False, True]
 
 
 def test_an_episode_uses_an_option_added_mid_way():
@@ -225,3 +225,64 @@ def test_online_discovery_refuses_an_orientation_it_cannot_compute():
     with pytest.raises(ConfigError, match="farthest-primitive needs walks"):
         from_dict(PinballRunConfig, {"method": "dco-online",
                                      "discovery": {"orient": "farthest-primitive"}})
+
+
+# ---- a growing double DQN (the point tasks' high level) ----
+
+
+def dqn_high_level(n_actions: int = 3):
+    from covering.config import DQNConfig
+    from covering.learners.dqn import DQNHighLevel
+
+    config = DQNConfig(hidden=(16, 16), batch_size=8, train_every=1)
+    return DQNHighLevel(np.zeros(2), np.ones(2), n_actions, config, seed=0, capacity=64)
+
+
+def test_a_new_dqn_action_is_the_primitives_mean_and_moves_no_other_value():
+    import torch
+
+    high = dqn_high_level()
+    rng = np.random.default_rng(0)
+    for _ in range(20):                    # some updates, so that Adam has moments
+        obs = rng.random(2).astype(np.float32)
+        high.learn(obs, int(rng.integers(3)), float(rng.random()), 0.99,
+                   rng.random(2).astype(np.float32), np.ones(3, dtype=bool))
+    probe = rng.random((5, 2)).astype(np.float32)
+    before = high.dqn.values(probe)
+    with torch.no_grad():
+        target_before = high.dqn.target(torch.as_tensor(probe)).numpy()
+    high.add_action(2, initiation=lambda obs: obs[:, 0] > 0.5)
+    after = high.dqn.values(probe)
+    assert after.shape == (5, 4) and high.dqn.n_actions == 4
+    np.testing.assert_allclose(after[:, :3], before, rtol=1e-6)
+    np.testing.assert_allclose(after[:, 3], before[:, :2].mean(axis=1), rtol=1e-5, atol=1e-6)
+    with torch.no_grad():
+        target_after = high.dqn.target(torch.as_tensor(probe)).numpy()
+    np.testing.assert_allclose(target_after[:, :3], target_before, rtol=1e-6)
+    np.testing.assert_allclose(high.dqn._one(probe[0]), after[0], rtol=1e-5, atol=1e-6)
+    # the stored transitions learn where the new action is available in their next states
+    held = high.replay.size
+    next_obs = high.replay.column("next_obs")[:held].numpy()
+    available = high.replay.column("next_available")[:held].numpy()
+    assert available.shape == (held, 4) and available[:, :3].all()
+    np.testing.assert_array_equal(available[:, 3], next_obs[:, 0] > 0.5)
+    # and learning goes on over four actions, the new one included
+    for _ in range(10):
+        high.learn(rng.random(2).astype(np.float32), 3, 1.0, 0.99,
+                   rng.random(2).astype(np.float32), np.ones(4, dtype=bool))
+    assert not np.allclose(high.dqn.values(probe)[:, 3], after[:, 3])
+
+
+def test_a_grown_dqn_keeps_adams_moments_for_the_old_units():
+    high = dqn_high_level()
+    rng = np.random.default_rng(1)
+    for _ in range(12):
+        high.learn(rng.random(2).astype(np.float32), 0, 1.0, 0.5,
+                   rng.random(2).astype(np.float32), np.ones(3, dtype=bool))
+    last = high.dqn.online.body[-1]
+    old_moment = high.dqn.optimiser.state[last.weight]["exp_avg"].clone()
+    high.add_action(3)
+    grown = high.dqn.online.body[-1]
+    moment = high.dqn.optimiser.state[grown.weight]["exp_avg"]
+    np.testing.assert_array_equal(moment[:3].numpy(), old_moment.numpy())
+    assert not moment[3].any()

@@ -96,3 +96,23 @@ def test_a_maze_dco_run_saves_options_and_draws_figure_4e_g(tmp_path):
     write_report(out)
     assert (out / "plots" / "figure4_point.png").stat().st_size > 10_000
     assert "path distance along the corridor" in option_table(out)
+
+
+def test_dco_online_builds_its_options_from_the_agents_own_steps(tmp_path):
+    online = {"label": "dco-online-2", "method": "dco-online", "options": 2,
+              "online": {"option_interval": 60}, "option_steps": 20}
+    sweep = Sweep(name="point-online-tiny", task="point", seeds=(0,),
+                  base=TINY | {"task": "maze", "episodes": 3}, axes={"agent": [online]})
+    assert run_sweep(sweep, tmp_path / "out", backend="serial", progress=False).failed == {}
+    run = load_results(tmp_path / "out").runs[0]
+    metrics = run["metrics"]
+    first, second = metrics["option_steps"]
+    assert first == 60 and 120 <= second < 120 + 20      # a primitive or a capped option late
+    assert metrics["option_data_sizes"] == [first, second]
+    held = [int(line.split(",")[-1]) for line in
+            (run["dir"] / "metrics.csv").read_text().splitlines()[1:]]
+    assert held == [1, 2, 2]                             # 100-step episodes
+    durations = [metrics[f"option{i}_mean_duration"] for i in (1, 2)
+                 if metrics[f"option{i}_picked"]]
+    assert all(1 <= d <= 20 for d in durations)
+    assert (run["dir"] / "options" / "options.json").is_file()

@@ -60,6 +60,35 @@ class EpisodeResult:
     decisions: int            # high-level choices, primitives and options
 
 
+class Availability:
+    """Which actions are available in one state: the primitives always, option i where its
+    initiation set holds the state. Each option is asked only when a learner needs to know
+    (an initiation set costs an evaluation of f, and a greedy choice, or the max in a target,
+    mostly needs none: `covering.learners.qlearning.best_available`), and once. Indexing gives
+    one action's answer, `np.asarray` all of them."""
+
+    def __init__(self, n_primitives: int, options: tuple[Option, ...], obs: np.ndarray):
+        self.n_primitives, self.options, self.obs = n_primitives, options, obs
+        self._known: dict[int, bool] = {}
+
+    def __len__(self) -> int:
+        return self.n_primitives + len(self.options)
+
+    def __getitem__(self, action) -> bool:
+        action = int(action)
+        if not 0 <= action < len(self):
+            raise IndexError(f"action {action} is not one of the {len(self)} actions")
+        if action < self.n_primitives:
+            return True
+        if action not in self._known:
+            option = self.options[action - self.n_primitives]
+            self._known[action] = bool(option.initiation(self.obs[None])[0])
+        return self._known[action]
+
+    def __array__(self, dtype=None, copy=None) -> np.ndarray:
+        return np.array([self[a] for a in range(len(self))], dtype=dtype or bool)
+
+
 class HighLevel(Protocol):
     """What the agent's loop needs of a high-level learner over primitives plus options."""
 
@@ -69,18 +98,19 @@ class HighLevel(Protocol):
         """What `act` and `learn` take for an observation (computed once per state)."""
         ...
 
-    def act(self, features, available: np.ndarray, rng: np.random.Generator) -> int:
+    def act(self, features, available: Availability, rng: np.random.Generator) -> int:
         """An epsilon-greedy choice among the available actions."""
         ...
 
     def learn(self, features, choice: int, discounted: float, discount: float, next_features,
-              next_available: np.ndarray) -> None:
+              next_available: Availability) -> None:
         """One SMDP transition: R, then `discount` (gamma^tau, 0 at the goal) to s'."""
         ...
 
-    def add_action(self, n_primitives: int) -> None:
+    def add_action(self, n_primitives: int, initiation=None) -> None:
         """One more action, last, valued at the mean of the first `n_primitives` actions in
-        every state; every existing action keeps its values."""
+        every state; every existing action keeps its values. `initiation` says where it is
+        available (a batch of observations -> bool), for learners that keep a replay."""
         ...
 
 
@@ -100,7 +130,7 @@ class FourierHighLevel:
     def learn(self, features, choice, discounted, discount, next_features, next_available):
         self.q.update(features, choice, discounted, discount, next_features, next_available)
 
-    def add_action(self, n_primitives: int) -> None:
+    def add_action(self, n_primitives: int, initiation=None) -> None:
         self.q.add_action(n_primitives)
 
 
@@ -121,12 +151,9 @@ class HierarchicalAgent:
         return cls(FourierHighLevel(basis, n_primitives + len(options), config),
                    range(n_primitives), options)
 
-    def available(self, obs: np.ndarray) -> np.ndarray:
-        """Primitives always; an option where its initiation set holds obs."""
-        mask = np.ones(self.n_primitives + len(self.options), dtype=bool)
-        for i, option in enumerate(self.options):
-            mask[self.n_primitives + i] = bool(option.initiation(obs[None])[0])
-        return mask
+    def available(self, obs: np.ndarray) -> Availability:
+        """Primitives always; an option where its initiation set holds obs (asked lazily)."""
+        return Availability(self.n_primitives, self.options, obs)
 
     def option_summary(self) -> list[dict]:
         return [r.summary() for r in self.records]
@@ -134,7 +161,7 @@ class HierarchicalAgent:
     def add_option(self, option: Option) -> None:
         """Add `option` to the action set, last (online discovery); see the module docstring
         for how its values start."""
-        self.high.add_action(self.n_primitives)
+        self.high.add_action(self.n_primitives, option.initiation)
         self.options = (*self.options, option)
         self.records.append(OptionRecord())
 

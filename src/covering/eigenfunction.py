@@ -10,6 +10,7 @@ P) and repulsive states u, v independently from the dataset's states. The return
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +24,7 @@ import covering
 from covering import laplacian
 from covering.config import EigenConfig, from_dict, to_dict
 from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
-from covering.nets import cnn, mlp, reset_parameters
+from covering.nets import cnn, mlp, numpy_forward, reset_parameters
 from covering.types import Transitions
 
 FORMAT = "covering.eigenfunction/1"
@@ -90,6 +91,9 @@ def _normalisation(obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 # --- the learned function --------------------------------------------------------------------
 
+SMALL_BATCH = 64
+"""Up to this many vector observations, f is evaluated in numpy (`Eigenfunction._numpy_net`)."""
+
 @dataclass
 class Eigenfunction:
     """The learned functions and how to read f, the second eigenfunction, from them."""
@@ -123,6 +127,9 @@ class Eigenfunction:
         if obs.shape[1:] != self.obs_shape:
             raise DatasetError(f"observations have shape {obs.shape[1:]}, but f was trained on "
                                f"{self.obs_shape}")
+        if obs.shape[0] <= SMALL_BATCH and not self.net.is_image:
+            values = self._numpy_net(obs).astype(np.float64)
+            return values @ self.ritz if self.ritz is not None else values
         outs = []
         with torch.no_grad():
             for start in range(0, obs.shape[0], batch_size):
@@ -130,6 +137,14 @@ class Eigenfunction:
                 outs.append(self.net(chunk).numpy().astype(np.float64))
         values = np.concatenate(outs) if outs else np.zeros((0, self.net_out_dim))
         return values @ self.ritz if self.ritz is not None else values
+
+    @functools.cached_property
+    def _numpy_net(self):
+        """The vector net as a numpy function, for the few observations an agent asks about
+        per step (a torch call costs far more than the arithmetic; `nets.numpy_forward`)."""
+        body = numpy_forward(list(self.net.body))
+        mean, std = self.net.obs_mean.numpy(), self.net.obs_std.numpy()
+        return lambda obs: body((np.asarray(obs, dtype=np.float32) - mean) / std)
 
     @property
     def net_out_dim(self) -> int:

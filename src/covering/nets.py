@@ -105,8 +105,10 @@ class TargetNetwork:
     tau online over the floating tensors (weights, batch-norm statistics), and the integer
     ones (batch-norm counters) copied."""
 
-    def __init__(self, online: nn.Module):
-        self.net = copy.deepcopy(online).eval()
+    def __init__(self, online: nn.Module, net: nn.Module | None = None):
+        """`net`: an existing copy to go on trailing `online` with (its shapes must match);
+        by default a new copy of `online`."""
+        self.net = (copy.deepcopy(online) if net is None else net).eval()
         self.net.requires_grad_(False)
         pairs = list(zip(self.net.state_dict().values(), online.state_dict().values(),
                          strict=True))
@@ -119,6 +121,23 @@ class TargetNetwork:
         torch._foreach_lerp_(self._tracked, self._tracking, tau)
         for tracked, online in self._counters:
             tracked.copy_(online)
+
+
+@torch.no_grad()
+def grow_output(body: nn.Sequential, n_first: int) -> tuple[nn.Linear, nn.Linear]:
+    """Give the last (linear) layer of `body` one more output, last, whose weights and bias are
+    the mean of its first `n_first` outputs': the new output is their mean in every input, and
+    no other output changes. Returns the old layer and its replacement."""
+    old = body[-1]
+    if not isinstance(old, nn.Linear) or not 1 <= n_first <= old.out_features:
+        raise ValueError(f"grow_output needs a linear last layer and 1 <= n_first <= "
+                         f"{getattr(old, 'out_features', 0)}")
+    new = nn.Linear(old.in_features, old.out_features + 1)
+    new.weight.copy_(torch.cat([old.weight, old.weight[:n_first].mean(0, keepdim=True)]))
+    new.bias.copy_(torch.cat([old.bias, old.bias[:n_first].mean(0, keepdim=True)]))
+    new.requires_grad_(old.weight.requires_grad)
+    body[-1] = new
+    return old, new
 
 
 def prefixed_tensors(nets: dict[str, nn.Module]) -> dict[str, torch.Tensor]:

@@ -105,6 +105,8 @@ class OnlineDiscovery:
     found: list[DiscoveredOption] = field(default_factory=list)
     appeared_at: list[int] = field(default_factory=list)   # steps when each option appeared
     seconds: list[float] = field(default_factory=list)     # time each one took to build
+    appeared_after: list[float] = field(default_factory=list)   # seconds since `started`
+    started: float = field(default_factory=time.perf_counter)
     data_sizes: list[int] = field(default_factory=list)    # transitions each was built from
 
     def __post_init__(self):
@@ -137,6 +139,7 @@ class OnlineDiscovery:
         self.appeared_at.append(self.log.size)
         self.data_sizes.append(data.size)
         self.seconds.append(time.perf_counter() - started)
+        self.appeared_after.append(time.perf_counter() - self.started)
         if len(self.appeared_at) == self.max_options:
             self.log.stop()
         return True
@@ -145,4 +148,5 @@ class OnlineDiscovery:
         return {"option_steps": list(self.appeared_at),
                 "option_data_sizes": list(self.data_sizes),
                 "option_seconds": [float(s) for s in self.seconds],
+                "option_appeared_seconds": [float(s) for s in self.appeared_after],
                 "discovery_seconds": float(sum(self.seconds))}

@@ -237,25 +237,45 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
                        index: int, observe_block: bool = False, log=None):
     """Algorithm 1 for option `index`, from its own generators: sample with `options`, learn
     f, build the option with a DDPG policy."""
-    from covering.eigenfunction import train_eigenfunction
-    from covering.options import DiscoveredOption, build_option, segment_starts
-
     started = time.perf_counter()
     rng = np.random.default_rng([seed, 7, index])
     data = sample_point(task, discovery.episodes, discovery.steps, rng, options=options,
                         observe_block=observe_block, action_repeat=discovery.action_repeat)
-    f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)),
+    return point_option(data, discovery, eigen, ddpg, rng, np.random.default_rng([seed, 8, index]),
+                        index, started, log=log)
+
+
+def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Generator,
+                 policy_rng: np.random.Generator, index: int, started: float, *, log=None):
+    """Learn f on `data` (its seed from `f_rng`) and build option `index` from them with a
+    DDPG policy (Algorithm 1), offline and online alike; `started` is when its work began."""
+    from covering.eigenfunction import train_eigenfunction
+    from covering.options import DiscoveredOption, build_option, segment_starts
+
+    f, stats = train_eigenfunction(data, eigen, seed=int(f_rng.integers(2**31)),
                                    columns=f_columns(discovery.f_inputs, data.obs.shape[1]))
     option, f = build_option(data, f, discovery.k, option_learner(data, discovery, ddpg),
                              orient=discovery.orient, start_obs=data.obs[segment_starts(data)],
-                             rng=np.random.default_rng([seed, 8, index]),
-                             reward=discovery.option_reward,
+                             rng=policy_rng, reward=discovery.option_reward,
                              max_steps=discovery.max_option_steps or None)
     seconds = time.perf_counter() - started
     if log is not None:
         log(f"option {index + 1}: {data.size} transitions, f in {stats['seconds']:.0f} s, "
             f"threshold {option.threshold:.4f}, policy {option.policy.info}, {seconds:.0f} s")
     return DiscoveredOption(option, f, data.size, seconds)
+
+
+def point_online_builder(discovery, eigen, ddpg, seed: int, *, log=None):
+    """Online discovery's `build` for the point tasks (`covering.online`): option `index`
+    learns f and its DDPG policy on the agent's transitions from its own generator (seed, 17,
+    index), as offline (`point_option`)."""
+
+    def build(data: Transitions, options: tuple, index: int):
+        rng = np.random.default_rng([seed, 17, index])
+        return point_option(data, discovery, eigen, ddpg, rng, rng, index, time.perf_counter(),
+                            log=log)
+
+    return build
 
 
 def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg, seed: int,

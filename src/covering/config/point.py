@@ -15,6 +15,7 @@ from covering.config.fields import (
     require_percentile,
 )
 from covering.config.learners import DDPGConfig, DQNConfig, EigenConfig
+from covering.config.online import OnlineConfig
 
 POINT_F_INPUTS = ("without-time", "observation", "position")
 
@@ -74,10 +75,12 @@ class PointRunConfig:
     task: str = arg("maze", "maze (PointMaze), push (PointPush) or fall (PointFall)",
                     choices=POINT_TASKS)
     method: str = arg("dco", "flat (primitives only), base-pretrained (flat, first trained on "
-                             "the task for options x discovery episodes) or dco",
+                             "the task for options x discovery episodes), dco (options "
+                             "discovered first) or dco-online (options discovered while "
+                             "learning, from the agent's own transitions)",
                       choices=PINBALL_METHODS)
-    options: int = arg(3, "options to discover (dco); base-pretrained pretrains for "
-                          "options x discovery.episodes episodes")
+    options: int = arg(3, "options to discover (dco; dco-online: the most it builds); "
+                          "base-pretrained pretrains for options x discovery.episodes episodes")
     observe_block: bool = arg(True, "observe the block's (x, y, z) in PointPush and PointFall "
                                     "(PointMaze has none): without it the state of the task, "
                                     "and so f, cannot see whether the block has moved")
@@ -96,6 +99,8 @@ class PointRunConfig:
                                "primitive steps (0: the options' own cap, "
                                "discovery.max_option_steps); discovery and the options' "
                                "tries from the start keep their own")
+    online: OnlineConfig = arg(OnlineConfig(), "dco-online: when options are built, and from "
+                                               "what (discovery's sampling settings unused)")
 
     def __post_init__(self):
         require_choice("task", self.task, POINT_TASKS)

@@ -7,6 +7,9 @@ figures, and one summary beside the paper's numbers.
     point-offline            reduced budget: point-offline-quick
     point-offline --full     the paper's budget: point-offline (Figures 3f-h), and Figure
                              4e-g from the first PointMaze dco-3 run
+    online                   reduced budget: pinball-online-quick
+    online --full            the paper's budget: pinball-online (Figure 3i), with when each
+                             option appeared and what online discovery cost
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import numpy as np
 from covering.experiments.report import (
     axes_of,
     describe,
-        groups,
+    groups,
     load_results,
     welch,
     write_report,
@@ -43,6 +46,7 @@ EXPERIMENTS = {
     "pinball-offline": Experiment(quick=("pinball-offline-quick",),
                                   full=("pinball-offline", "pinball-k")),
     "point-offline": Experiment(quick=("point-offline-quick",), full=("point-offline",)),
+    "online": Experiment(quick=("pinball-online-quick",), full=("pinball-online",)),
 }
 
 
@@ -86,9 +90,11 @@ def _paired_p(a: list, b: list) -> str:
     return "-" if p != p else f"{p:.3g}"
 
 
-def agent_table(root: Path, baselines: tuple[str, ...] = ("flat", "base-pretrained")) -> str:
-    """Mean return over the episodes, per agent, over the paper's 5 seeds and over all seeds:
-    mean ± std [95% CI], and Welch p-values against each baseline."""
+def agent_table(root: Path, baselines: tuple[str, ...] = ("flat", "base-pretrained"),
+                metric: str = "mean_return") -> str:
+    """Mean return over the episodes (or another summary `metric`), per agent, over the
+    paper's 5 seeds and over all seeds: mean ± std [95% CI], and Welch p-values against each
+    baseline."""
     results = load_results(root)
     grouped = groups(results)
     axes = axes_of(results)
@@ -99,17 +105,63 @@ def agent_table(root: Path, baselines: tuple[str, ...] = ("flat", "base-pretrain
 
     sets = _seed_sets(results)
     present = [b for b in baselines if any(key[at] == b for key in grouped)]
-    header = ["agent"] + [f"mean return, {name}" for name, _ in sets] + [
+    label = "mean return" if metric == "mean_return" else metric
+    header = ["agent"] + [f"{label}, {name}" for name, _ in sets] + [
         f"p vs {b} ({' / '.join(name for name, _ in sets)})" for b in present]
     lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
     for key, runs in grouped.items():
-        cells = [_ci(describe(_metric(runs, "mean_return", seeds)), n=True) for _, seeds in sets]
+        cells = [_ci(describe(_metric(runs, metric, seeds)), n=True) for _, seeds in sets]
         for b in present:
             baseline = grouped.get(with_agent(key, b))
             cells.append("-" if key[at] == b or baseline is None else " / ".join(
-                _p(_metric(runs, "mean_return", seeds),
-                   _metric(baseline, "mean_return", seeds)) for _, seeds in sets))
+                _p(_metric(runs, metric, seeds), _metric(baseline, metric, seeds))
+                for _, seeds in sets))
         lines.append(f"| {', '.join(map(str, key))} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _timing(run: dict, name: str):
+    return (run.get("timing") or {}).get(name)
+
+
+def online_table(root: Path, baseline: str = "flat") -> str:
+    """Online discovery's costs, per point: when each option appeared (the step count and the
+    seconds into the run: median over seeds, with the range), the seconds its discovery took
+    in all, and the run's wall time against the `baseline` agent's of the same seed and task
+    (the ratio's mean and range over seeds)."""
+    results = load_results(root)
+    grouped = groups(results)
+    axes = axes_of(results)
+    at = axes.index("agent") if "agent" in axes else len(axes) - 1
+    lines = ["| point | option | appeared at step: median (range) | seconds into the run: "
+             "median (range) | discovery seconds, all options: median | wall time / "
+             f"{baseline}'s, same seed: mean (range) | seeds |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
+
+    def spread(values, fmt: str) -> str:
+        return (f"{np.median(values):{fmt}} ({min(values):{fmt}}-{max(values):{fmt}})"
+                if values else "-")
+
+    for key, runs in grouped.items():
+        steps = [r["metrics"].get("option_steps") for r in runs]
+        if not any(steps):
+            continue
+        flat = {r["seed"]: _timing(r, "seconds")
+                for r in grouped.get((*key[:at], baseline, *key[at + 1:]), [])}
+        ratios = [_timing(r, "seconds") / flat[r["seed"]] for r in runs
+                  if flat.get(r["seed"]) and _timing(r, "seconds")]
+        ratio = (f"{np.mean(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f})"
+                 if ratios else "-")
+        discovery = [_timing(r, "discovery_seconds") for r in runs
+                     if _timing(r, "discovery_seconds") is not None]
+        for i in range(max(len(s or []) for s in steps)):
+            at_step = [s[i] for s in steps if s and len(s) > i]
+            seconds = [t[i] for r in runs
+                       if (t := _timing(r, "option_appeared_seconds")) and len(t) > i]
+            lines.append(f"| {', '.join(map(str, key))} | {i + 1} | {spread(at_step, '.0f')} | "
+                         f"{spread(seconds, '.0f')} | "
+                         + (f"{np.median(discovery):.0f}" if discovery and i == 0 else "")
+                         + f" | {ratio if i == 0 else ''} | {len(at_step)} |")
     return "\n".join(lines)
 
 
@@ -215,6 +267,13 @@ def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",
                      f"[{report_path.relative_to(out)}]({report_path.relative_to(out)})", ""]
         if "discovery.k" in sweep.axes:
             sections += [table1(out / spec), ""]
+        elif "online" in spec:
+            sections += ["Mean return over the last 100 episodes (the issue's measure), then over "
+                         "all episodes:", "", agent_table(out / spec, metric="last100_return"),
+                         "", agent_table(out / spec), "",
+                         f"![learning curves]({spec}/plots/episode_return_vs_episode.png)", "",
+                         "When the options appeared, and what they cost:", "",
+                         online_table(out / spec), ""]
         else:
             sections += [agent_table(out / spec), "",
                          f"![learning curves]({spec}/plots/episode_return_vs_episode.png)", ""]

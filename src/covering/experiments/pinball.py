@@ -1,10 +1,13 @@
-"""The `pinball` task: the paper's offline Pinball experiment (Section 4.1), one run per seed.
+"""The `pinball` task: the paper's Pinball experiments offline (Section 4.1) and online
+(Section 4.2), one run per seed.
 
     dco:              discover options offline (covering.discovery), then learn the task
                       with primitives plus options (covering.agent);
     flat:             learn the task with primitives only;
     base-pretrained:  flat, first trained on the task reward for as many episodes as
-                      discovery sampled (options x trajectories), then evaluated the same way.
+                      discovery sampled (options x trajectories), then evaluated the same way;
+    dco-online:       learn the task from primitives alone while options are built from the
+                      agent's own transitions (`covering.online`), then summarised as dco's.
 
 Every method learns for `episodes` episodes; metrics.csv holds each episode's return. A dco run
 also saves its options (`options/`) and the Figure 4 data (`figure4/*.npy`), and summarises
@@ -99,7 +102,7 @@ def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
         build = pinball_online_builder(pinball, config.discovery, config.eigen,
                                        option_learner(basis, config.discovery, config.q),
                                        seed, log=ctx.log)
-        online = OnlineDiscovery(agent, build, config.options, config.online)
+        online = OnlineDiscovery(agent, build, config.options, config.online, started=started)
     summary.update(learn_task(env, agent, rng, ctx, episodes=config.episodes, seed=seed,
                               pretraining=pretraining, started=started, online=online))
     if online is not None and online.found:
@@ -131,5 +134,5 @@ register(Task("pinball", PinballRunConfig, pinball_task,
                          for k in ("picked", "reached_fraction", "reached_fraction_uncut",
                                    "mean_duration"))),
               timing=("seconds", "pretraining_seconds", "discovery_seconds",
-                      "option_seconds"),
+                      "option_seconds", "option_appeared_seconds"),
               curves=(("episode", "episode_return"),), figures=pinball_figures))

@@ -1,11 +1,13 @@
-"""The `point` task: the paper's point-task experiment offline (Section 4.1, Figure 3f-h), one
-run per seed and task.
+"""The `point` task: the paper's point-task experiments offline (Section 4.1, Figure 3f-h) and
+online (Section 4.2, Figure 3j-l), one run per seed and task.
 
     dco:              discover options offline (`covering.point_discovery`: Algorithm 1 with
                       DDPG option policies), then learn the task with primitives plus options;
     flat:             learn the task with primitives only;
     base-pretrained:  flat, first trained on the task reward for as many episodes as discovery
-                      sampled (options x discovery episodes), then evaluated the same way.
+                      sampled (options x discovery episodes), then evaluated the same way;
+    dco-online:       learn the task from primitives alone while options are built from the
+                      agent's own transitions (`covering.online`).
 
 The high level is a double DQN (the paper's Appendix A.2) over `PRIMITIVES`, a fixed set of
 the robot's actions, plus the options. The paper does not say how a DQN picks a continuous
@@ -74,15 +76,18 @@ def point_figure4_data(task: str, options, rng: np.random.Generator, directory, 
 
 
 def point_task(config: PointRunConfig, seed: int, ctx) -> dict:
-    """Discover options (dco) or pretrain (base-pretrained), then learn the point task."""
+    """Discover options (dco) or pretrain (base-pretrained), then learn the point task; or
+    learn it while discovering options from the agent's own transitions (dco-online)."""
     from covering.agent import HierarchicalAgent
     from covering.envs.point.env import observation_bounds
     from covering.envs.point.layouts import LAYOUTS
     from covering.learners.dqn import DQNHighLevel
+    from covering.online import OnlineDiscovery
     from covering.options import capped
     from covering.point_discovery import (
         discover_point_options,
         point_env_name,
+        point_online_builder,
         point_policy_record,
     )
     from covering.saved_options import save_options
@@ -119,9 +124,40 @@ def point_task(config: PointRunConfig, seed: int, ctx) -> dict:
                               [np.array(p) for p in PRIMITIVES], options)
     pretraining = (config.options * config.discovery.episodes
                    if config.method == "base-pretrained" else 0)
+    online = None
+    if config.method == "dco-online":
+        build = point_online_builder(config.discovery, config.eigen, config.ddpg, seed,
+                                     log=ctx.log)
+        if config.option_steps:
+            build = capped_builder(build, config.option_steps)
+        online = OnlineDiscovery(agent, build, config.options, config.online, started=started)
     summary.update(learn_task(env, agent, rng, ctx, episodes=config.episodes, seed=seed,
-                              pretraining=pretraining, started=started))
+                              pretraining=pretraining, started=started, online=online))
+    if online is not None and online.found:
+        summary["thresholds"] = [d.option.threshold for d in online.found]
+        if ctx.directory is not None:
+            save_options(ctx.directory / "options", online.found,
+                         env=point_env_name(config.task, observe_block), basis=None,
+                         policy=point_policy_record(config.discovery, config.ddpg))
+            summary.update(point_figure4_data(config.task, tuple(d.option for d in online.found),
+                                              np.random.default_rng([seed, 13]), ctx.directory,
+                                              observe_block=observe_block,
+                                              steps=config.discovery.steps))
     return summary
+
+
+def capped_builder(build, steps: int):
+    """`build` with each option it makes cut at `steps` when the agent runs it
+    (`PointRunConfig.option_steps`)."""
+    import dataclasses
+
+    from covering.options import capped
+
+    def build_capped(data, options, index):
+        found = build(data, options, index)
+        return dataclasses.replace(found, option=capped(found.option, steps))
+
+    return build_capped
 
 
 def point_figures(root, folder) -> list:
@@ -139,10 +175,11 @@ def point_figures(root, folder) -> list:
 register(Task("point", PointRunConfig, point_task,
               columns=("episode", "episode_return", "steps", "goal", "options"),
               key="mean_return",
-              metrics=("mean_return", "final_return", "goal_rate", "corridor_without_5",
-                       "corridor_with_5",
+              metrics=("mean_return", "final_return", "last100_return", "goal_rate",
+                       "corridor_without_5", "corridor_with_5",
                        *(f"option{i}_{k}" for i in (1, 2, 3)
                          for k in ("reach_rate", "picked", "reached_fraction",
                                    "mean_duration"))),
-              timing=("seconds", "pretraining_seconds"),
+              timing=("seconds", "pretraining_seconds", "discovery_seconds",
+                      "option_seconds", "option_appeared_seconds"),
               curves=(("episode", "episode_return"),), figures=point_figures))

@@ -33,6 +33,7 @@ from covering.nets import (
     ScaledInput,
     TargetNetwork,
     adam,
+    grow_output,
     load_prefixed_tensors,
     mlp,
     numpy_forward,
@@ -86,6 +87,26 @@ class DoubleDQN:
     @property
     def obs_dim(self) -> int:
         return self.online.scale.dim
+
+    def add_action(self, n_primitives: int) -> None:
+        """Append an action, last: in the online and the target network alike its output
+        unit is the mean of the first `n_primitives` units, so its value starts at their mean
+        value in every state and no other value moves. Adam goes on with its moments for
+        every other weight; the new unit's start at zero."""
+        old, new = grow_output(self.online.body, n_primitives)
+        grow_output(self.target.body, n_primitives)
+        moments = self.optimiser.state
+        self.optimiser = adam(self.online.parameters(), self.config.lr)
+        grown = {id(new.weight): old.weight, id(new.bias): old.bias}
+        for param in self.online.parameters():
+            previous = grown.get(id(param), param)
+            for key, value in moments.get(previous, {}).items():
+                if previous is not param and value.dim() > 0:   # a moment of the grown layer
+                    value = torch.cat([value, torch.zeros_like(value[:1])])
+                self.optimiser.state[param][key] = value.clone()
+        self._target = TargetNetwork(self.online, net=self.target)
+        self._one = numpy_forward([self.online.scale, *self.online.body])
+        self.n_actions += 1
 
     def values(self, obs: np.ndarray) -> np.ndarray:
         """Q_online(s, .) for a batch of observations (evaluation mode)."""
@@ -245,9 +266,21 @@ class DQNHighLevel:
     def act(self, features, available, rng) -> int:
         return self.dqn.act(features, available, rng)
 
+    def add_action(self, n_primitives: int, initiation=None) -> None:
+        """One more action (`DoubleDQN.add_action`). The replay's stored transitions learn
+        where it is available in their next states from `initiation` (an option's initiation
+        set, a batch of observations -> bool); without one, nowhere."""
+        self.dqn.add_action(n_primitives)
+        held = self.replay.size
+        column = torch.zeros(self.replay.capacity, dtype=torch.bool)
+        if initiation is not None and held:
+            next_obs = self.replay.column("next_obs")[:held].numpy()
+            column[:held] = torch.as_tensor(np.asarray(initiation(next_obs), dtype=bool))
+        self.replay.widen("next_available", column)
+
     def learn(self, features, choice, discounted, discount, next_features, next_available):
         replay, config = self.replay, self.dqn.config
         replay.add(obs=features, action=choice, reward=discounted, discount=discount,
-                   next_obs=next_features, next_available=next_available)
+                   next_obs=next_features, next_available=np.asarray(next_available))
         if replay.size >= config.batch_size and replay.stored % config.train_every == 0:
             self.dqn.update(**replay.sample(config.batch_size, self.generator))

@@ -27,16 +27,31 @@ from covering.features import FourierBasis
 from covering.types import Transitions
 
 
-def epsilon_greedy(values: Callable[[], np.ndarray], available: np.ndarray,
+def best_available(q: np.ndarray, available) -> np.ndarray:
+    """The available actions of highest value, ties included, in increasing order.
+    `available` is a bool array, or a lazy mask indexed by action (`covering.agent.
+    Availability`), which is asked about as few actions as the answer needs: in decreasing
+    order of value down to the first available one, then the rest of its ties."""
+    if isinstance(available, np.ndarray):
+        choices = np.flatnonzero(available)
+        values = q[choices]
+        return choices[values == values.max()]
+    order = np.argsort(-q, kind="stable")
+    for rank, action in enumerate(order):
+        if available[action]:
+            top = q[action]
+            return np.sort(np.array([a for a in order[rank:] if q[a] == top and available[a]]))
+    raise ValueError("no action is available")
+
+
+def epsilon_greedy(values: Callable[[], np.ndarray], available,
                    rng: np.random.Generator, epsilon: float) -> int:
     """A uniformly random available action with probability epsilon, else the available one of
     highest value (ties broken uniformly). `values()` gives every action's value; it is only
-    called when the choice is greedy."""
-    choices = np.flatnonzero(available)
+    called when the choice is greedy. `available`: see `best_available`."""
     if rng.random() < epsilon:
-        return int(rng.choice(choices))
-    q = values()[choices]
-    best = choices[q == q.max()]
+        return int(rng.choice(np.flatnonzero(np.asarray(available))))
+    best = best_available(values(), available)
     return int(best[0] if best.size == 1 else rng.choice(best))
 
 
@@ -117,7 +132,10 @@ class LinearQ:
     def update(self, phi: np.ndarray, action: int, reward: float, discount: float,
                next_phi: np.ndarray, next_available: np.ndarray) -> float:
         """One SMDP update; returns the TD error."""
-        next_max = float(self.values(next_phi)[next_available].max()) if discount > 0 else 0.0
+        next_max = 0.0
+        if discount > 0:
+            q = self.values(next_phi)
+            next_max = float(q[best_available(q, next_available)[0]])
         target = smdp_target(reward, discount, next_max)
         return float(_update(self.weights, phi, action, target, self.rates,
                              self.config.normalised))

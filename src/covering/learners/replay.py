@@ -27,6 +27,18 @@ class Replay:
         self.size = min(self.size + 1, self.capacity)
         self.stored += 1
 
+    def column(self, name: str) -> torch.Tensor:
+        """Every row of one field (the first `size` are held, in no particular order)."""
+        return self._tensors[name]
+
+    def widen(self, name: str, column: torch.Tensor) -> None:
+        """Append `column` (one value per row of capacity) to the last axis of a vector field."""
+        tensor = self._tensors[name]
+        if tensor.dim() != 2 or column.shape != (self.capacity,):
+            raise ValueError(f"widen needs a vector field and {self.capacity} values, got "
+                             f"{tuple(tensor.shape)} and {tuple(column.shape)}")
+        self._tensors[name] = torch.cat([tensor, column.to(tensor.dtype)[:, None]], dim=1)
+
     def sample(self, batch_size: int, generator: torch.Generator) -> dict[str, torch.Tensor]:
         """A minibatch drawn uniformly with replacement from the rows held."""
         i = torch.randint(self.size, (batch_size,), generator=generator)
