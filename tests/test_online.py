@@ -194,16 +194,24 @@ PINBALL_ONLINE = {"method": "dco-online", "options": 2, "episodes": 4, "max_step
                   "online": {"option_interval": 400}}
 
 
-def test_a_pinball_online_run_reruns_to_the_same_numbers(tmp_path):
+@pytest.fixture(scope="module")
+def pinball_online(tmp_path_factory):
+    """A tiny pinball sweep, flat and dco-online-2, run twice into two directories."""
     from covering.experiments import Sweep, load_results, run_sweep
 
     sweep = Sweep(name="online", task="pinball", seeds=(0,), base=PINBALL_ONLINE,
-                  axes={"agent": [{"label": "dco-online-2", "method": "dco-online"}]})
-    first, second = tmp_path / "first", tmp_path / "second"
-    for out in (first, second):          # a killed run is rerun whole: the same as a new one
-        outcome = run_sweep(sweep, out, backend="serial", progress=False)
-        assert outcome.failed == {}
-    runs = [load_results(out).runs[0] for out in (first, second)]
+                  axes={"agent": [{"label": "flat", "method": "flat", "options": 0},
+                                  {"label": "dco-online-2", "method": "dco-online"}]})
+    root = tmp_path_factory.mktemp("pinball-online")
+    outs = [root / "first", root / "second"]
+    for out in outs:             # a killed run is rerun whole: the same as a new one
+        assert run_sweep(sweep, out, backend="serial", progress=False).failed == {}
+    return outs, [next(r for r in load_results(out).runs
+                       if r["labels"]["agent"] == "dco-online-2") for out in outs]
+
+
+def test_a_pinball_online_run_reruns_to_the_same_numbers(pinball_online):
+    _, runs = pinball_online
     assert runs[0]["metrics"] == runs[1]["metrics"]
     for name in ("metrics.csv", "options.csv", "summary.json"):
         texts = [(run["dir"] / name).read_text() for run in runs]
@@ -214,9 +222,23 @@ def test_a_pinball_online_run_reruns_to_the_same_numbers(tmp_path):
     summary = json.loads((runs[0]["dir"] / "summary.json").read_text())
     steps = summary["metrics"]["option_steps"]
     assert len(steps) == 2 and steps[0] >= 400 and steps[1] >= 800
+    assert len(summary["timing"]["option_appeared_seconds"]) == 2
     header = (runs[0]["dir"] / "metrics.csv").read_text().splitlines()[0]
     assert header == "episode,episode_return,steps,goal,options"
     assert (runs[0]["dir"] / "options" / "options.json").is_file()
+
+
+def test_the_online_table_gives_when_options_appeared_and_the_cost(pinball_online):
+    from covering.experiments.experiment import online_table
+
+    outs, runs = pinball_online
+    lines = online_table(outs[0]).splitlines()
+    assert len(lines) == 2 + 2                         # a header, a rule, two options
+    steps = runs[0]["metrics"]["option_steps"]
+    assert lines[2].startswith("| dco-online-2 | 1 | ") and f"{steps[0]} (" in lines[2]
+    assert lines[3].startswith("| dco-online-2 | 2 | ") and f"{steps[1]} (" in lines[3]
+    ratio = float(lines[2].split("|")[6].split()[0])   # wall time against flat's
+    assert ratio > 0
 
 
 def test_online_discovery_refuses_an_orientation_it_cannot_compute():

@@ -1,0 +1,123 @@
+"""Where online options terminate, against the offline options of the same seed (issue 11's
+diagnostics): both read back from the runs' saved options, evaluated on the same probe states.
+
+The probe states are 100 uniformly random walks of 1000 steps over primitives from the start
+(a fixed generator per seed): what the behaviour reaches. Per online option: the share of the
+probe states in its set, the set's centroid (x, y), and its overlap with each offline option's
+set (Jaccard, |A & B| / |A | B|). The figure shades each set over the map at zero velocity,
+online above, offline below, for one seed.
+
+    python benchmarks/online_sets.py --online runs/pinball-online --offline runs/pinball-offline \
+        --seeds 0 1 2 3 4 --out docs/results/online_sets.json --plot docs/results/online/sets.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import report  # noqa: E402
+
+
+def run_dir(root: Path, agent: str, seed: int) -> Path:
+    """The finished run of `agent` and `seed` in a sweep's results."""
+    from covering.experiments import load_results
+
+    for run in load_results(root).runs:
+        if run["labels"].get("agent") == agent and run["seed"] == seed:
+            return run["dir"]
+    raise SystemExit(f"{root} has no finished {agent} run of seed {seed}: run the sweep first")
+
+
+def jaccard(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.logical_or(a, b).sum()
+    return float(np.logical_and(a, b).sum() / union) if union else float("nan")
+
+
+def compare_sets(online: tuple, offline: tuple, probe: np.ndarray) -> list[dict]:
+    """Per online option: its share of the probe states, its centroid, and its Jaccard overlap
+    with each offline option (the best one named)."""
+    offline_sets = [np.asarray(o.termination(probe), dtype=bool) for o in offline]
+    rows = []
+    for i, option in enumerate(online):
+        in_set = np.asarray(option.termination(probe), dtype=bool)
+        overlaps = [jaccard(in_set, other) for other in offline_sets]
+        best = int(np.nanargmax(overlaps)) if overlaps and not np.all(np.isnan(overlaps)) else -1
+        centroid = probe[in_set, :2].mean(axis=0) if in_set.any() else np.full(2, np.nan)
+        rows.append({"option": i + 1, "share": float(in_set.mean()),
+                     "centroid": centroid.tolist(), "jaccard": overlaps,
+                     "best_offline": best + 1, "best_jaccard": overlaps[best] if best >= 0
+                     else float("nan"),
+                     "offline_share": float(offline_sets[best].mean()) if best >= 0
+                     else float("nan")})
+    return rows
+
+
+def plot_sets(online: tuple, offline: tuple, path: str, seed: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from covering.plots import plot_termination_set, save_figure
+
+    columns = max(len(online), len(offline))
+    fig, axes = plt.subplots(2, columns, figsize=(3 * columns, 6), squeeze=False)
+    for row, (name, options) in enumerate((("online", online), ("offline", offline))):
+        for i in range(columns):
+            ax = axes[row, i]
+            if i < len(options):
+                plot_termination_set(options[i].termination, ax=ax)
+                ax.set_title(f"{name} option {i + 1} (seed {seed})", fontsize=9)
+            else:
+                ax.axis("off")
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--online", required=True, help="pinball-online results directory")
+    parser.add_argument("--offline", required=True, help="pinball-offline results directory")
+    parser.add_argument("--online-agent", default="dco-online-3")
+    parser.add_argument("--offline-agent", default="dco-3")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    parser.add_argument("--out", help="write the results here (JSON)")
+    parser.add_argument("--plot", help="draw the first seed's sets here (PNG)")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+
+    from covering.discovery import sample_pinball
+    from covering.envs.pinball.config import load_config
+    from covering.saved_options import load_options
+
+    config = load_config("pinball_medium_gp1")
+    results, lines = {}, ["| seed | online option | share of probe states | centroid (x, y) | "
+                          "closest offline option | Jaccard | its share |",
+                          "|---:|---:|---:|---|---:|---:|---:|"]
+    for seed in args.seeds:
+        online, _ = load_options(run_dir(Path(args.online), args.online_agent, seed) / "options",
+                                 env=config.name)
+        offline, _ = load_options(run_dir(Path(args.offline), args.offline_agent, seed)
+                                  / "options", env=config.name)
+        data, _ = sample_pinball(config, (), 100, 1000, np.random.default_rng([seed, 99]))
+        rows = compare_sets(online, offline, data.obs)
+        results[str(seed)] = rows
+        for r in rows:
+            lines.append(f"| {seed} | {r['option']} | {r['share']:.3f} | "
+                         f"({r['centroid'][0]:.2f}, {r['centroid'][1]:.2f}) | "
+                         f"{r['best_offline']} | {r['best_jaccard']:.2f} | "
+                         f"{r['offline_share']:.3f} |")
+        if args.plot and seed == args.seeds[0]:
+            plot_sets(online, offline, args.plot, seed)
+    meta = {"online": args.online, "offline": args.offline, "online_agent": args.online_agent,
+            "offline_agent": args.offline_agent, "probe": "100 walks x 1000 steps, rng (seed, 99)"}
+    report(args.out, args.json, results, meta, "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
