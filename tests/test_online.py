@@ -98,6 +98,8 @@ def test_bad_online_settings_are_one_line_errors():
         OnlineConfig(option_interval=0)
     with pytest.raises(ConfigError, match="data must be one of all, recent"):
         OnlineConfig(data="newest")
+    with pytest.raises(ConfigError, match="keep must be one of all, latest"):
+        OnlineConfig(keep="first")
     with pytest.raises(ValueError, match="max_options >= 1"):
         OnlineDiscovery(None, None, 0)
 
@@ -109,7 +111,7 @@ OPTION = OptionConfig(k=30.0, sweeps=5)
 INTERVAL = 300
 
 
-def grid_online_run(seed: int, data: str = "all", episodes: int = 8):
+def grid_online_run(seed: int, data: str = "all", episodes: int = 8, keep: str = "all"):
     grid = load_map("fourroom")
     env = TimeLimit(GridEnv(grid, obs="xy"), max_episode_steps=200)
     basis = FourierBasis([0.0, 0.0], [1.0, 1.0], order=2)
@@ -121,7 +123,7 @@ def grid_online_run(seed: int, data: str = "all", episodes: int = 8):
         seen.append(data)
         return build(data, options, index)
 
-    online = OnlineDiscovery(agent, recording_build, 2, OnlineConfig(INTERVAL, data))
+    online = OnlineDiscovery(agent, recording_build, 2, OnlineConfig(INTERVAL, data, keep))
     env = online.wrap(env)
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
@@ -308,3 +310,47 @@ def test_a_grown_dqn_keeps_adams_moments_for_the_old_units():
     moment = high.dqn.optimiser.state[grown.weight]["exp_avg"]
     np.testing.assert_array_equal(moment[:3].numpy(), old_moment.numpy())
     assert not moment[3].any()
+
+
+def test_keeping_only_the_latest_option_replaces_it_in_place(grid_run):
+    grid, latest, _, counts, _ = grid_online_run(seed=3, episodes=6, keep="latest")
+    assert counts[-1] == 1 and len(latest.found) == 2
+    assert latest.agent.options[0] is latest.found[1].option      # the newest holds the slot
+    assert latest.agent.high.q.weights.shape[0] == 4 + 1
+    # nothing differs before the second option appears: the first is the one kept beside it
+    cells = cell_observations(grid, "xy")
+    np.testing.assert_array_equal(latest.found[0].option.termination(cells),
+                                  grid_run[1].found[0].option.termination(cells))
+
+
+def test_a_reset_option_action_starts_again_at_the_primitives_mean():
+    basis = FourierBasis([0.0], [5.0], order=1)
+    agent = HierarchicalAgent.fourier(basis, 2, (go_right_until(3.0), go_right_until(4.0)))
+    agent.high.q.weights[:] = [[1.0, 2.0], [3.0, 0.0], [9.0, 9.0], [7.0, 7.0]]
+    agent.replace_option(0, go_right_until(1.0))
+    np.testing.assert_array_equal(agent.high.q.weights,
+                                  [[1.0, 2.0], [3.0, 0.0], [2.0, 1.0], [7.0, 7.0]])
+    assert agent.options[0].threshold == 1.0 and len(agent.records) == 2
+    with pytest.raises(ValueError, match="only an option's action"):
+        agent.high.q.reset_action(1, 2)
+
+
+def test_a_reset_dqn_action_is_the_primitives_mean_again_and_relearns_availability():
+    high = dqn_high_level()
+    rng = np.random.default_rng(2)
+    high.add_action(3, initiation=lambda obs: obs[:, 0] > 0.5)
+    for _ in range(20):
+        high.learn(rng.random(2).astype(np.float32), int(rng.integers(4)), 1.0, 0.99,
+                   rng.random(2).astype(np.float32), np.ones(4, dtype=bool))
+    probe = rng.random((5, 2)).astype(np.float32)
+    before = high.dqn.values(probe)
+    high.reset_action(3, 3, initiation=lambda obs: obs[:, 1] > 0.5)
+    after = high.dqn.values(probe)
+    np.testing.assert_allclose(after[:, :3], before[:, :3], rtol=1e-6)
+    np.testing.assert_allclose(after[:, 3], before[:, :3].mean(axis=1), rtol=1e-5, atol=1e-6)
+    held = high.replay.size
+    next_obs = high.replay.column("next_obs")[:held].numpy()
+    np.testing.assert_array_equal(high.replay.column("next_available")[:held, 3].numpy(),
+                                  next_obs[:, 1] > 0.5)
+    moment = high.dqn.optimiser.state[high.dqn.online.body[-1].weight]["exp_avg"]
+    assert not moment[3].any() and moment[:3].any()

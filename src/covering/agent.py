@@ -11,7 +11,8 @@ agent then makes one SMDP update with the option's discounted return R and durat
 
 The action set can grow mid-training (online discovery, `covering.online`): `add_option`
 appends an option and gives the high level one more action, whose values start at the mean of
-the primitives' values in every state, and changes no existing value.
+the primitives' values in every state, and changes no existing value; `replace_option` puts a
+new option in an old one's place, its values started the same way.
 
 The high level is a parameter (`HighLevel`): Fourier-basis Q-learning (`FourierHighLevel`,
 Pinball, the paper's) or a double DQN over a replay of SMDP transitions (`DQNHighLevel`, the
@@ -113,6 +114,10 @@ class HighLevel(Protocol):
         available (a batch of observations -> bool), for learners that keep a replay."""
         ...
 
+    def reset_action(self, action: int, n_primitives: int, initiation=None) -> None:
+        """`action` is a new option now: its values start again as `add_action`'s."""
+        ...
+
 
 class FourierHighLevel:
     """Linear SMDP Q-learning over a Fourier basis (the paper's Pinball high level)."""
@@ -132,6 +137,9 @@ class FourierHighLevel:
 
     def add_action(self, n_primitives: int, initiation=None) -> None:
         self.q.add_action(n_primitives)
+
+    def reset_action(self, action: int, n_primitives: int, initiation=None) -> None:
+        self.q.reset_action(action, n_primitives)
 
 
 class HierarchicalAgent:
@@ -164,6 +172,13 @@ class HierarchicalAgent:
         self.high.add_action(self.n_primitives, option.initiation)
         self.options = (*self.options, option)
         self.records.append(OptionRecord())
+
+    def replace_option(self, slot: int, option: Option) -> None:
+        """Put `option` in the place of option `slot` (online discovery keeping only its
+        latest): its values start again at the primitives' mean, and no other value moves.
+        The slot's record goes on counting, so it holds every option that held the slot."""
+        self.high.reset_action(self.n_primitives + slot, self.n_primitives, option.initiation)
+        self.options = (*self.options[:slot], option, *self.options[slot + 1:])
 
 
 def run_option(env, option: Option, obs: np.ndarray, gamma: float):

@@ -140,6 +140,15 @@ def grow_output(body: nn.Sequential, n_first: int) -> tuple[nn.Linear, nn.Linear
     return old, new
 
 
+@torch.no_grad()
+def reset_output(body: nn.Sequential, row: int, n_first: int) -> None:
+    """Set output `row` of the last (linear) layer of `body` to the mean of its first
+    `n_first` outputs (as `grow_output` starts a new one); the other outputs are untouched."""
+    last = body[-1]
+    last.weight[row] = last.weight[:n_first].mean(0)
+    last.bias[row] = last.bias[:n_first].mean(0)
+
+
 def prefixed_tensors(nets: dict[str, nn.Module]) -> dict[str, torch.Tensor]:
     """The state dicts of `nets` as one flat dict (for one safetensors file), each key led by
     its net's name."""

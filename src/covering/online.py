@@ -13,7 +13,8 @@ its values start at the mean of the primitives' in every state).
 The paper leaves two choices open; ours, measured in docs/results/online.md:
 - f learns from every transition the agent has seen (`data = "all"`), or from the last
   `option_interval` (`"recent"`);
-- earlier options are kept: the agent ends with `max_options` of them, as offline.
+- earlier options are kept (`keep = "all"`): the agent ends with `max_options` of them, as
+  offline; or each new one takes the place of the one before (`"latest"`).
 """
 
 from __future__ import annotations
@@ -134,7 +135,10 @@ class OnlineDiscovery:
         last = self.config.option_interval if self.config.data == "recent" else None
         data = self.log.transitions(last)
         discovered = self.build(data, tuple(self.agent.options), index)
-        self.agent.add_option(discovered.option)
+        if self.config.keep == "latest" and self.agent.options:
+            self.agent.replace_option(0, discovered.option)
+        else:
+            self.agent.add_option(discovered.option)
         self.found.append(discovered)
         self.appeared_at.append(self.log.size)
         self.data_sizes.append(data.size)

@@ -37,7 +37,7 @@ from covering.config.grid import (
     OptionConfig,
 )
 from covering.config.learners import OBJECTIVES, DDPGConfig, DQNConfig, EigenConfig, QConfig
-from covering.config.online import ONLINE_DATA, OnlineConfig
+from covering.config.online import ONLINE_DATA, ONLINE_KEEP, OnlineConfig
 from covering.config.pinball import (
     F_INPUTS,
     OPTION_LEARNERS,
@@ -52,7 +52,7 @@ from covering.config.point import (
 )
 
 __all__ = [
-    "ADDED_SETTINGS", "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES", "ONLINE_DATA",
+    "ADDED_SETTINGS", "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES", "ONLINE_DATA", "ONLINE_KEEP",
     "OPTION_LEARNERS", "OPTION_REWARDS", "ORIENTATIONS", "PINBALL_METHODS", "POINT_F_INPUTS",
     "POINT_TASKS", "WALK_ORIENTATIONS", "ConfigError", "CoverTimeRunConfig", "CoverageRunConfig",
     "DDPGConfig", "DQNConfig", "DiscoveryConfig", "EigenConfig", "EigenRunConfig",

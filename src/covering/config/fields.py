@@ -67,7 +67,8 @@ def to_dict(config) -> dict:
 ADDED_SETTINGS = {"discovery.policy_inputs": "observation", "discovery.action_repeat": 1,
                   "ddpg.success_share": 0.0,
                   "ddpg.success_horizon": 500, "ddpg.return_bound": False, "ddpg.bc_alpha": 0.0,
-                  "option_steps": 0, "online.option_interval": 2000, "online.data": "all"}
+                  "option_steps": 0, "online.option_interval": 2000, "online.data": "all",
+                  "online.keep": "all"}
 """Settings added after results made without them existed (run ids, cached options), each by
 its dotted path with the value that reproduces those results."""
 

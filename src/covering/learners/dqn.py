@@ -38,6 +38,7 @@ from covering.nets import (
     mlp,
     numpy_forward,
     prefixed_tensors,
+    reset_output,
     reset_parameters,
 )
 from covering.types import Transitions
@@ -107,6 +108,20 @@ class DoubleDQN:
         self._target = TargetNetwork(self.online, net=self.target)
         self._one = numpy_forward([self.online.scale, *self.online.body])
         self.n_actions += 1
+
+    def reset_action(self, action: int, n_primitives: int) -> None:
+        """Start `action` again as `add_action` starts a new one: its output unit the mean of
+        the first `n_primitives`, in both networks, and its Adam moments at zero."""
+        if not n_primitives <= action < self.n_actions:
+            raise ValueError(f"only an option's action ({n_primitives} to "
+                             f"{self.n_actions - 1}) can be reset, got {action}")
+        for net in (self.online, self.target):
+            reset_output(net.body, action, n_primitives)
+        last = self.online.body[-1]
+        for param in (last.weight, last.bias):
+            for value in self.optimiser.state.get(param, {}).values():
+                if value.dim() > 0:
+                    value[action] = 0.0
 
     def values(self, obs: np.ndarray) -> np.ndarray:
         """Q_online(s, .) for a batch of observations (evaluation mode)."""
@@ -271,12 +286,23 @@ class DQNHighLevel:
         where it is available in their next states from `initiation` (an option's initiation
         set, a batch of observations -> bool); without one, nowhere."""
         self.dqn.add_action(n_primitives)
+        self.replay.widen("next_available", self._available_column(initiation))
+
+    def reset_action(self, action: int, n_primitives: int, initiation=None) -> None:
+        """A new option in `action`'s place (`DoubleDQN.reset_action`); the stored
+        transitions learn where it is available as in `add_action`."""
+        self.dqn.reset_action(action, n_primitives)
+        self.replay.column("next_available")[:, action] = self._available_column(initiation)
+
+    def _available_column(self, initiation) -> torch.Tensor:
+        """Per replay row, whether an option with this initiation set is available in its next
+        state (False past the rows held, and everywhere without `initiation`)."""
         held = self.replay.size
         column = torch.zeros(self.replay.capacity, dtype=torch.bool)
         if initiation is not None and held:
             next_obs = self.replay.column("next_obs")[:held].numpy()
             column[:held] = torch.as_tensor(np.asarray(initiation(next_obs), dtype=bool))
-        self.replay.widen("next_available", column)
+        return column
 
     def learn(self, features, choice, discounted, discount, next_features, next_available):
         replay, config = self.replay, self.dqn.config

@@ -123,6 +123,14 @@ class LinearQ:
         new = self.weights[:n_primitives].mean(axis=0, keepdims=True)
         self.weights = np.concatenate([self.weights, new])
 
+    def reset_action(self, action: int, n_primitives: int) -> None:
+        """Give `action` the mean of the first `n_primitives` actions' weights again (a new
+        option in its place); the other actions' weights are untouched."""
+        if not n_primitives <= action < self.weights.shape[0]:
+            raise ValueError(f"only an option's action ({n_primitives} to "
+                             f"{self.weights.shape[0] - 1}) can be reset, got {action}")
+        self.weights[action] = self.weights[:n_primitives].mean(axis=0)
+
     def act(self, phi: np.ndarray, available: np.ndarray, rng: np.random.Generator,
             epsilon: float | None = None) -> int:
         """Epsilon-greedy over the available actions; ties go to a uniformly random one."""
