@@ -102,7 +102,7 @@ def make_parser() -> argparse.ArgumentParser:
                                                    "paper, with reports and figures")
     experiment.add_argument("name", choices=("pinball-offline", "point-offline", "online"),
                             help="pinball-offline: Figure 3e, Table 1 and Figure 4a-d; "
-                                 "point-offline: Figures 3f-h and 4e-g; online: Figure 3i")
+                                 "point-offline: Figures 3f-h and 4e-g; online: Figures 3i-l")
     experiment.add_argument("--full", action="store_true",
                             help="the paper's budget (default: a reduced one, minutes on 2 cores)")
     experiment.add_argument("--out", default="runs", metavar="DIR",

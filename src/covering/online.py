@@ -120,8 +120,8 @@ class OnlineDiscovery:
 
     @property
     def due(self) -> bool:
-        """True when the next option is due: the agent has fewer than `max_options` and has
-        taken (options + 1) x `option_interval` steps."""
+        """True when the next option is due: fewer than `max_options` are built, and the
+        agent has taken (options built + 1) x `option_interval` steps."""
         built = len(self.appeared_at)
         return (built < self.max_options
                 and self.log.size >= (built + 1) * self.config.option_interval)

@@ -8,8 +8,9 @@ figures, and one summary beside the paper's numbers.
     point-offline --full     the paper's budget: point-offline (Figures 3f-h), and Figure
                              4e-g from the first PointMaze dco-3 run
     online                   reduced budget: pinball-online-quick
-    online --full            the paper's budget: pinball-online (Figure 3i), with when each
-                             option appeared and what online discovery cost
+    online --full            the paper's budget: pinball-online (Figure 3i) and point-online
+                             (Figures 3j-l), with when each option appeared and what online
+                             discovery cost
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ EXPERIMENTS = {
     "pinball-offline": Experiment(quick=("pinball-offline-quick",),
                                   full=("pinball-offline", "pinball-k")),
     "point-offline": Experiment(quick=("point-offline-quick",), full=("point-offline",)),
-    "online": Experiment(quick=("pinball-online-quick",), full=("pinball-online",)),
+    "online": Experiment(quick=("pinball-online-quick",), full=("pinball-online", "point-online")),
 }
 
 
