@@ -8,7 +8,8 @@ figures, and one summary beside the paper's numbers.
     point-offline --full     the paper's budget: point-offline (Figures 3f-h), and Figure
                              4e-g from the first PointMaze dco-3 run
     online                   reduced budget: pinball-online-quick
-    online --full            the paper's budget: pinball-online (Figure 3i) and point-online
+    online --full            the paper's budget: pinball-online (Figure 3i, and its main
+                             comparison over 20 seeds, pinball-online-20) and point-online
                              (Figures 3j-l), with when each option appeared and what online
                              discovery cost
 """
@@ -47,7 +48,8 @@ EXPERIMENTS = {
     "pinball-offline": Experiment(quick=("pinball-offline-quick",),
                                   full=("pinball-offline", "pinball-k")),
     "point-offline": Experiment(quick=("point-offline-quick",), full=("point-offline",)),
-    "online": Experiment(quick=("pinball-online-quick",), full=("pinball-online", "point-online")),
+    "online": Experiment(quick=("pinball-online-quick",),
+                         full=("pinball-online", "pinball-online-20", "point-online")),
 }
 
 
