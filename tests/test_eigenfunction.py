@@ -363,6 +363,17 @@ def test_a_few_observations_give_what_a_large_batch_gives(small_eig, tworoom):
     np.testing.assert_allclose(small_eig.flipped()(obs[:3]), -whole[:3], rtol=1e-5, atol=1e-6)
 
 
+def test_a_copy_of_f_evaluated_in_numpy_builds_its_own_numpy_net(small_eig, tworoom):
+    import copy
+    import pickle
+
+    obs = cell_observations(tworoom, "xy")[:5]
+    expected = small_eig(obs)                           # fills the cache
+    for other in (copy.deepcopy(small_eig), pickle.loads(pickle.dumps(small_eig))):
+        assert "_numpy_net" not in other.__dict__
+        np.testing.assert_array_equal(other(obs), expected)
+
+
 def test_evaluating_no_observations_gives_an_empty_f(small_eig):
     assert small_eig(np.zeros((0, 2), dtype=np.float32)).shape == (0,)
 

@@ -144,7 +144,7 @@ def test_options_appear_at_the_right_step_counts(grid_run):
     first, second = online.appeared_at
     assert first == INTERVAL                      # primitives alone before: no overshoot
     assert 2 * INTERVAL <= second < 2 * INTERVAL + 200   # at most one option run late
-    assert [d.size for d in seen] == online.appeared_at == online.data_sizes
+    assert [d.size for d in seen] == online.appeared_at == [d.data_size for d in online.found]
     assert counts == sorted(counts) and counts[-1] == 2
     assert not online.log.recording               # the last option built: no more logging
 
@@ -180,7 +180,7 @@ def test_online_termination_sets_match_offline_algorithm_1_on_the_same_data(grid
 
 def test_recent_data_builds_later_options_from_the_last_interval_alone():
     _, online, seen, _, _ = grid_online_run(seed=3, data="recent", episodes=5)
-    assert online.data_sizes == [INTERVAL, INTERVAL]
+    assert [d.data_size for d in online.found] == [INTERVAL, INTERVAL]
     assert online.appeared_at[1] >= 2 * INTERVAL
 
 

@@ -146,6 +146,13 @@ class Eigenfunction:
         mean, std = self.net.obs_mean.numpy(), self.net.obs_std.numpy()
         return lambda obs: body((np.asarray(obs, dtype=np.float32) - mean) / std)
 
+    def __getstate__(self) -> dict:
+        """Copies (deepcopy, pickling) leave the cached numpy net behind: it is a closure over
+        views of this net's tensors, and a copy builds its own."""
+        state = dict(self.__dict__)
+        state.pop("_numpy_net", None)
+        return state
+
     @property
     def net_out_dim(self) -> int:
         return self.config.d - 1 if self.fixed_constant else self.config.d

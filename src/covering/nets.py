@@ -133,10 +133,11 @@ def grow_output(body: nn.Sequential, n_first: int) -> tuple[nn.Linear, nn.Linear
         raise ValueError(f"grow_output needs a linear last layer and 1 <= n_first <= "
                          f"{getattr(old, 'out_features', 0)}")
     new = nn.Linear(old.in_features, old.out_features + 1)
-    new.weight.copy_(torch.cat([old.weight, old.weight[:n_first].mean(0, keepdim=True)]))
-    new.bias.copy_(torch.cat([old.bias, old.bias[:n_first].mean(0, keepdim=True)]))
+    new.weight[:-1] = old.weight
+    new.bias[:-1] = old.bias
     new.requires_grad_(old.weight.requires_grad)
     body[-1] = new
+    reset_output(body, old.out_features, n_first)
     return old, new
 
 

@@ -108,7 +108,6 @@ class OnlineDiscovery:
     seconds: list[float] = field(default_factory=list)     # time each one took to build
     appeared_after: list[float] = field(default_factory=list)   # seconds since `started`
     started: float = field(default_factory=time.perf_counter)
-    data_sizes: list[int] = field(default_factory=list)    # transitions each was built from
 
     def __post_init__(self):
         if self.max_options < 1:
@@ -141,7 +140,6 @@ class OnlineDiscovery:
             self.agent.add_option(discovered.option)
         self.found.append(discovered)
         self.appeared_at.append(self.log.size)
-        self.data_sizes.append(data.size)
         self.seconds.append(time.perf_counter() - started)
         self.appeared_after.append(time.perf_counter() - self.started)
         if len(self.appeared_at) == self.max_options:
@@ -150,7 +148,7 @@ class OnlineDiscovery:
 
     def summary(self) -> dict:
         return {"option_steps": list(self.appeared_at),
-                "option_data_sizes": list(self.data_sizes),
+                "option_data_sizes": [d.data_size for d in self.found],
                 "option_seconds": [float(s) for s in self.seconds],
                 "option_appeared_seconds": [float(s) for s in self.appeared_after],
                 "discovery_seconds": float(sum(self.seconds))}

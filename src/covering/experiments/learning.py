@@ -5,6 +5,7 @@ online discovery adding options on the way (dco-online)."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import time
 
@@ -38,17 +39,17 @@ def learn_task(env, agent, rng: np.random.Generator, ctx, *, episodes: int, seed
     returns, goals, option_rows = [], [], []
     env.reset(seed=seed)
     for episode in range(episodes):
-        before = [(r.picked, r.reached, r.cut, r.steps) for r in agent.records]
+        before = [dataclasses.astuple(r) for r in agent.records]
         result = run_episode(env, agent, rng, between=between)
         returns.append(result.episode_return)
         goals.append(result.terminated)
         ctx.record(episode=episode + 1, episode_return=result.episode_return,
                    steps=result.steps, goal=int(result.terminated), options=len(agent.options))
         for i, record in enumerate(agent.records):
-            old = before[i] if i < len(before) else (0, 0, 0, 0)
-            now = (record.picked, record.reached, record.cut, record.steps)
-            option_rows.append((episode + 1, i + 1, *(a - b for a, b in zip(now, old,
-                                                                             strict=True))))
+            now = dataclasses.astuple(record)
+            old = before[i] if i < len(before) else (0,) * len(now)
+            option_rows.append((episode + 1, i + 1,
+                                *(a - b for a, b in zip(now, old, strict=True))))
         if (episode + 1) % 10 == 0:
             ctx.log(f"episode {episode + 1}: mean return of the last 10 "
                     f"{np.mean(returns[-10:]):.3f}, goal rate {np.mean(goals[-10:]):.1f}")

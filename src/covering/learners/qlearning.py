@@ -120,8 +120,8 @@ class LinearQ:
         if not 1 <= n_primitives <= self.weights.shape[0]:
             raise ValueError(f"n_primitives must be in [1, {self.weights.shape[0]}], got "
                              f"{n_primitives}")
-        new = self.weights[:n_primitives].mean(axis=0, keepdims=True)
-        self.weights = np.concatenate([self.weights, new])
+        self.weights = np.concatenate([self.weights, np.zeros((1, self.weights.shape[1]))])
+        self.reset_action(self.weights.shape[0] - 1, n_primitives)
 
     def reset_action(self, action: int, n_primitives: int) -> None:
         """Give `action` the mean of the first `n_primitives` actions' weights again (a new
