@@ -1,14 +1,18 @@
 """Where online options terminate, against the offline options of the same seed (issue 11's
 diagnostics): both read back from the runs' saved options, evaluated on the same probe states.
 
-The probe states are 100 uniformly random walks of 1000 steps over primitives from the start
-(a fixed generator per seed): what the behaviour reaches. Per online option: the share of the
-probe states in its set, the set's centroid (x, y), and its overlap with each offline option's
-set (Jaccard, |A & B| / |A | B|). The figure shades each set over the map at zero velocity,
-online above, offline below, for one seed.
+The probe states are 100 uniformly random walks of 1000 steps from the start (a fixed
+generator per seed): what the behaviour reaches. Per online option: the share of the probe
+states in its set, the set's centroid (x, y), and its overlap with each offline option's set
+(Jaccard, |A & B| / |A | B|). The figure shades each set over the map (at zero velocity, and
+in PointMaze at zero heading), online above, offline below, for one seed. `--task` is pinball
+(Pinball's medium map) or maze (PointMaze, whose offline options live in point-offline).
 
     python benchmarks/online_sets.py --online runs/pinball-online --offline runs/pinball-offline \
         --seeds 0 1 2 3 4 --out docs/results/online_sets.json --plot docs/results/online/sets.png
+    python benchmarks/online_sets.py --task maze --online runs/point-online \
+        --offline runs/point-offline --online-agent dco-online-3-bc --offline-agent dco-3-bridge \
+        --out docs/results/online_sets_maze.json --plot docs/results/online/sets_maze.png
 """
 
 from __future__ import annotations
@@ -57,13 +61,59 @@ def compare_sets(online: tuple, offline: tuple, probe: np.ndarray) -> list[dict]
     return rows
 
 
-def plot_sets(online: tuple, offline: tuple, path: str, seed: int) -> None:
+class Pinball:
+    """The medium Pinball map: its options' env name, probe walks and set drawing."""
+
+    def __init__(self):
+        from covering.envs.pinball.config import load_config
+
+        self.config = load_config("pinball_medium_gp1")
+        self.env = self.config.name
+
+    def probe(self, seed: int) -> np.ndarray:
+        from covering.discovery import sample_pinball
+
+        return sample_pinball(self.config, (), 100, 1000, np.random.default_rng([seed, 99]))[0].obs
+
+    def draw(self, option, ax) -> None:
+        from covering.plots import plot_termination_set
+
+        plot_termination_set(option.termination, ax=ax)
+
+
+class PointMaze:
+    """PointMaze: its options' env name, probe walks (uniform random actions) and set drawing."""
+
+    def __init__(self):
+        from covering.envs.point.layouts import LAYOUTS
+        from covering.point_discovery import point_env_name
+
+        self.layout, self.env = LAYOUTS["maze"], point_env_name("maze")
+
+    def probe(self, seed: int) -> np.ndarray:
+        from covering.point_discovery import sample_point
+
+        return sample_point("maze", 100, 1000, np.random.default_rng([seed, 99])).obs
+
+    def draw(self, option, ax) -> None:
+        from covering.experiments.point_figures import draw_layout, termination_grid
+
+        draw_layout(self.layout, ax)
+        xs, ys, mask = termination_grid(option, self.layout)
+        ax.contourf(xs, ys, mask.astype(float), levels=[0.5, 1.5], colors=["tab:red"],
+                    alpha=0.35, zorder=2)
+
+
+DOMAINS = {"pinball": Pinball, "maze": PointMaze}
+
+
+def plot_sets(online: tuple, offline: tuple, path: str, seed: int, domain) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from covering.plots import plot_termination_set, save_figure
+    from covering.plots import save_figure
 
     columns = max(len(online), len(offline))
     fig, axes = plt.subplots(2, columns, figsize=(3 * columns, 6), squeeze=False)
@@ -71,7 +121,7 @@ def plot_sets(online: tuple, offline: tuple, path: str, seed: int) -> None:
         for i in range(columns):
             ax = axes[row, i]
             if i < len(options):
-                plot_termination_set(options[i].termination, ax=ax)
+                domain.draw(options[i], ax)
                 ax.set_title(f"{name} option {i + 1} (seed {seed})", fontsize=9)
             else:
                 ax.axis("off")
@@ -81,8 +131,9 @@ def plot_sets(online: tuple, offline: tuple, path: str, seed: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--online", required=True, help="pinball-online results directory")
-    parser.add_argument("--offline", required=True, help="pinball-offline results directory")
+    parser.add_argument("--task", choices=sorted(DOMAINS), default="pinball")
+    parser.add_argument("--online", required=True, help="online results directory")
+    parser.add_argument("--offline", required=True, help="offline results directory")
     parser.add_argument("--online-agent", default="dco-online-3")
     parser.add_argument("--offline-agent", default="dco-3")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
@@ -91,21 +142,18 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
 
-    from covering.discovery import sample_pinball
-    from covering.envs.pinball.config import load_config
     from covering.saved_options import load_options
 
-    config = load_config("pinball_medium_gp1")
+    domain = DOMAINS[args.task]()
     results, lines = {}, ["| seed | online option | share of probe states | centroid (x, y) | "
                           "closest offline option | Jaccard | its share |",
                           "|---:|---:|---:|---|---:|---:|---:|"]
     for seed in args.seeds:
         online, _ = load_options(run_dir(Path(args.online), args.online_agent, seed) / "options",
-                                 env=config.name)
+                                 env=domain.env)
         offline, _ = load_options(run_dir(Path(args.offline), args.offline_agent, seed)
-                                  / "options", env=config.name)
-        data, _ = sample_pinball(config, (), 100, 1000, np.random.default_rng([seed, 99]))
-        rows = compare_sets(online, offline, data.obs)
+                                  / "options", env=domain.env)
+        rows = compare_sets(online, offline, domain.probe(seed))
         results[str(seed)] = rows
         for r in rows:
             lines.append(f"| {seed} | {r['option']} | {r['share']:.3f} | "
@@ -113,8 +161,9 @@ def main() -> None:
                          f"{r['best_offline']} | {r['best_jaccard']:.2f} | "
                          f"{r['offline_share']:.3f} |")
         if args.plot and seed == args.seeds[0]:
-            plot_sets(online, offline, args.plot, seed)
-    meta = {"online": args.online, "offline": args.offline, "online_agent": args.online_agent,
+            plot_sets(online, offline, args.plot, seed, domain)
+    meta = {"task": args.task, "online": args.online, "offline": args.offline,
+            "online_agent": args.online_agent,
             "offline_agent": args.offline_agent, "probe": "100 walks x 1000 steps, rng (seed, 99)"}
     report(args.out, args.json, results, meta, "\n".join(lines))
 
