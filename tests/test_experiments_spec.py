@@ -132,7 +132,13 @@ def test_an_axis_of_tables_varies_fields_together():
 
 
 def test_bundled_pinball_specs():
-    assert len(expand(load_sweep("pinball-offline"))) == 6 * 20
+    offline_runs = expand(load_sweep("pinball-offline"))
+    assert len(offline_runs) == 9 * 20
+    diayn = [r for r in offline_runs if r.config.method == "diayn"]
+    assert sorted({r.labels["agent"] for r in diayn}) == ["diayn-1", "diayn-2", "diayn-3"]
+    assert {(r.config.options, r.config.diayn.skills) for r in diayn} == {(1, 3), (2, 3), (3, 3)}
+    # the runs that existed before DIAYN keep their ids (the diayn table is left out of them)
+    assert "flat_s0_6a40f4028f" in {r.run_id for r in offline_runs}
     k_runs = expand(load_sweep("pinball-k"))
     assert len(k_runs) == 4 * 20
     assert sorted({r.config.discovery.k for r in k_runs}) == [5.0, 10.0, 30.0, 50.0]

@@ -4,10 +4,11 @@ result."""
 
 import json
 
+import numpy as np
 import pytest
 
 from covering.cli import main
-from covering.experiments import Sweep, load_results, run_sweep
+from covering.experiments import Sweep, load_results, run_sweep, write_report
 from covering.experiments.experiment import agent_table
 from covering.experiments.figures import figure4
 from covering.experiments.report import first_dco_run
@@ -120,3 +121,25 @@ def test_experiment_writes_tables_figures_and_summary(tmp_path, monkeypatch, cap
     assert {p.name for p in plots.iterdir()} == {"episode_return_vs_episode.png",
                                                  "figure4.png", "figure4_f.png"}
     assert "report written to" in capsys.readouterr().out
+
+
+TINY_DIAYN = {"episodes": 4, "steps": 60, "parallel": 2, "learning_starts": 60,
+              "discriminator_hidden": [16], "held_out_episodes": 1, "sac": {"hidden": [16]}}
+
+
+def test_diayn_runs_share_one_pretraining_and_draw_their_skills(tmp_path):
+    sweep = Sweep(name="pinball-diayn", task="pinball", seeds=(0,),
+                  base=TINY | {"diayn": TINY_DIAYN},
+                  axes={"agent": [{"label": "diayn-1", "method": "diayn", "options": 1},
+                                  {"label": "diayn-3", "method": "diayn", "options": 3}]})
+    out = tmp_path / "sweep"
+    assert run_sweep(sweep, out, backend="serial", progress=False).failed == {}
+    runs = {r["labels"]["agent"]: r for r in load_results(out).runs}
+    one, three = runs["diayn-1"]["metrics"], runs["diayn-3"]["metrics"]
+    assert one["diayn_accuracy"] == three["diayn_accuracy"]     # one pretraining, cached
+    assert "option2_picked" not in one and three["option3_picked"] >= 0
+    assert (tmp_path / "discovery-cache" / "skills").is_dir()
+    walks = np.load(runs["diayn-3"]["dir"] / "skills" / "walks.npy")
+    assert walks.shape == (3 * 5, 61, 4)   # 5 walks per skill
+    write_report(out, plots_dir=tmp_path / "plots")
+    assert (tmp_path / "plots" / "diayn_skills.png").stat().st_size > 10_000

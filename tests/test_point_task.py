@@ -116,3 +116,17 @@ def test_dco_online_builds_its_options_from_the_agents_own_steps(tmp_path):
                  if metrics[f"option{i}_picked"]]
     assert all(1 <= d <= 20 for d in durations)
     assert (run["dir"] / "options" / "options.json").is_file()
+
+
+def test_a_diayn_run_gives_its_skills_to_the_high_level(tmp_path):
+    diayn = {"episodes": 2, "steps": 40, "parallel": 2, "learning_starts": 40,
+             "discriminator_hidden": [16], "held_out_episodes": 1, "sac": {"hidden": [16]}}
+    sweep = Sweep(name="point-diayn", task="point", seeds=(0,),
+                  base=TINY | {"task": "maze", "diayn": diayn},
+                  axes={"agent": [{"label": "diayn-2", "method": "diayn", "options": 2}]})
+    out = tmp_path / "sweep"
+    assert run_sweep(sweep, out, backend="serial", progress=False).failed == {}
+    (run,) = load_results(out).runs
+    assert 0 <= run["metrics"]["diayn_accuracy"] <= 1
+    assert run["metrics"]["option2_picked"] >= 0 and "option3_picked" not in run["metrics"]
+    assert np.load(run["dir"] / "skills" / "walks.npy").shape[1:] == (41, 7)

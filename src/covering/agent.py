@@ -181,14 +181,20 @@ class HierarchicalAgent:
         self.options = (*self.options[:slot], option, *self.options[slot + 1:])
 
 
-def run_option(env, option: Option, obs: np.ndarray, gamma: float):
+def run_option(env, option: Option, obs: np.ndarray, gamma: float,
+               rng: np.random.Generator | None = None):
     """Run `option` from obs until its termination set, its duration cap
-    (`option.max_steps`), the goal or the time limit.
+    (`option.max_steps`), a chance stop (`option.stop_probability`, drawn from `rng`), the
+    goal or the time limit.
 
     Returns (next_obs, discounted return, undiscounted return, tau, terminated, truncated,
-    reached the termination set)."""
+    reached the termination set). A chance stop counts as reaching it: the option ended as
+    its beta says."""
     discounted, total, tau = 0.0, 0.0, 0
     cap = option.max_steps or np.inf
+    chance = option.stop_probability
+    if chance > 0 and rng is None:
+        raise ValueError("this option stops by chance: pass rng= to run_option")
     while True:
         action = option.policy(obs[None])[0]
         obs, reward, terminated, truncated, _ = env.step(
@@ -196,7 +202,8 @@ def run_option(env, option: Option, obs: np.ndarray, gamma: float):
         discounted += gamma**tau * reward
         total += reward
         tau += 1
-        reached = bool(option.termination(obs[None])[0])
+        reached = bool(option.termination(obs[None])[0]) or (chance > 0 and
+                                                              rng.random() < chance)
         if reached or terminated or truncated or tau >= cap:
             return obs, discounted, total, tau, terminated, truncated, reached
 
@@ -222,7 +229,7 @@ def run_episode(env, agent: HierarchicalAgent, rng: np.random.Generator, *,
         else:
             record = agent.records[choice - agent.n_primitives]
             next_obs, discounted, total, tau, terminated, truncated, reached = run_option(
-                env, agent.options[choice - agent.n_primitives], obs, gamma)
+                env, agent.options[choice - agent.n_primitives], obs, gamma, rng)
             record.picked += 1
             record.reached += int(reached)
             record.cut += int(not reached and (terminated or truncated))

@@ -5,6 +5,7 @@ Table 1 up to the learned f. So each is computed once and read back after:
 
     ROOT/eigenfunctions/<key>/   f as learned (before orientation), `Eigenfunction.save`
     ROOT/options/<key>/          one option with its oriented f, `save_options`
+    ROOT/skills/<key>/           DIAYN's skills of one seed, `covering.diayn.Skills.save`
     ROOT/*/<key>/key.json        what the key was made of, for people
 
 A key is the SHA-256 of everything the entry depends on (`entry_key`): the environment, the
@@ -133,3 +134,12 @@ class DiscoveryCache:
             save_options(path, [option], env=env, **save_kwargs)
 
         return self._get("options", key, parts, load, compute, write)
+
+    def skills(self, parts: dict, env: str, compute):
+        """The cached DIAYN skills for `parts` (learned in `env`), or `compute()`, stored
+        and read back: diayn-1, diayn-2 and diayn-3 of one seed pretrain once."""
+        from covering.diayn import Skills
+
+        key = entry_key({"kind": "skills", **parts})
+        return self._get("skills", key, parts, lambda path: Skills.load(path, env=env),
+                         compute, lambda skills, path: skills.save(path))

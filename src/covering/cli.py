@@ -1,5 +1,5 @@
 """The `covering` command: `eigen`, `coverage`, `cover-time`, `sweep`, `report`, `experiment`,
-`discover`
+`discover`, `diayn`
 (see `covering <command> --help`).
 
 Bad input ends with one line on stderr, `covering: error: ...`, and exit status 2.
@@ -14,12 +14,15 @@ import time
 
 from covering.cliargs import add_config_args, build
 from covering.config import (
+    POINT_DIAYN,
+    DIAYNConfig,
     DiscoveryConfig,
     EigenConfig,
     GridSampleConfig,
     OptionConfig,
     PinballDiscoveryConfig,
     QConfig,
+    SACConfig,
     to_dict,
 )
 
@@ -129,6 +132,23 @@ def make_parser() -> argparse.ArgumentParser:
     add_config_args(discover, EigenConfig, title="eigenfunction", defaults={"eta": 1.0})
     add_config_args(discover, QConfig, title="Fourier Q-learning")
 
+    diayn = sub.add_parser("diayn", help="pretrain DIAYN's skills without reward and save "
+                                         "them (safetensors weights, JSON metadata)")
+    diayn.add_argument("--env", default="covering/PinballEmpty-v0",
+                       help="a registered Gymnasium id with a bounded Box observation "
+                            "(default: covering/PinballEmpty-v0); a point task "
+                            "(covering/Point*-v0) starts from the paper's point settings, "
+                            "3 x 256 networks at Adam 0.005 and a 2 x 256 discriminator at "
+                            "0.001, and the options below override them")
+    diayn.add_argument("--out", metavar="DIR", help="where the skills go (default: not saved)")
+    diayn.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    diayn.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    diayn.add_argument("--json", action="store_true",
+                       help="end with one JSON line: discriminator_accuracy (held out, over "
+                            "fresh episodes of each skill), skill_accuracy, updates, seconds")
+    add_config_args(diayn, DIAYNConfig, title="DIAYN", unset=True)
+    add_config_args(diayn, SACConfig, title="SAC, the skill learner", unset=True)
+
     report = sub.add_parser("report", help="tables over seeds, Welch t-tests and learning "
                                            "curves from a results directory")
     report.add_argument("dir", metavar="DIR", help="the --out directory of a sweep")
@@ -178,6 +198,28 @@ def run_discover(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_diayn(args: argparse.Namespace) -> int:
+    from covering.diayn import gym_env_parts, pretrain
+
+    base = POINT_DIAYN if args.env.startswith("covering/Point") else DIAYNConfig()
+    config = build(DIAYNConfig, args, base, sac=build(SACConfig, args, base.sac))
+    make_env, low, high = gym_env_parts(args.env, config.steps)
+    log = (lambda message: print(message, file=sys.stderr)) if args.json else print
+    skills = pretrain(make_env, low, high, config, args.seed, env_name=args.env,
+                      progress=sys.stderr.isatty() if args.progress is None else args.progress,
+                      log=log)
+    if args.out:
+        skills.save(args.out)
+        log(f"{config.skills} skills saved to {args.out}")
+    training = skills.training
+    log(f"held-out discriminator accuracy {training['discriminator_accuracy']:.3f} (chance "
+        f"{1 / config.skills:.3f}), {training['seconds']:.0f} s")
+    if args.json:
+        print(json.dumps({"env": args.env, "seed": args.seed, "skills": config.skills,
+                          **training}))
+    return 0
+
+
 def run_experiment_command(args: argparse.Namespace) -> int:
     """`sweep`, `report`, `experiment` and `discover`: they print as they go instead of
     returning one result."""
@@ -186,6 +228,8 @@ def run_experiment_command(args: argparse.Namespace) -> int:
 
     if args.command == "discover":
         return run_discover(args)
+    if args.command == "diayn":
+        return run_diayn(args)
     if args.command == "experiment":
         text, path = run_experiment(args.name, full=args.full, out=args.out,
                                     backend=args.backend, workers=args.workers,
@@ -259,7 +303,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command in ("sweep", "report", "experiment", "discover"):
+        if args.command in ("sweep", "report", "experiment", "discover", "diayn"):
             return run_experiment_command(args)
         result = run(args)
     except KeyboardInterrupt:

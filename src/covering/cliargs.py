@@ -18,8 +18,10 @@ def _option(name: str) -> str:
 
 
 def add_config_args(parser: argparse.ArgumentParser, cls, *, title: str | None = None,
-                    defaults: dict | None = None) -> None:
-    """Add one option per field of dataclass `cls`; `defaults` overrides field defaults."""
+                    defaults: dict | None = None, unset: bool = False) -> None:
+    """Add one option per field of dataclass `cls`; `defaults` overrides field defaults. A
+    field that is itself a dataclass gets no option (add its class's own). With `unset`, an
+    option not given parses as None, for `build` to take from a base config chosen later."""
     group = parser.add_argument_group(title or cls.__name__, (cls.__doc__ or "").strip())
     hints = typing.get_type_hints(cls)
     defaults = defaults or {}
@@ -27,7 +29,10 @@ def add_config_args(parser: argparse.ArgumentParser, cls, *, title: str | None =
         default = defaults.get(field.name, field.default)
         help_text = field.metadata.get("help", "")
         kind = hints[field.name]
-        kwargs: dict = {"dest": f"{cls.__name__}.{field.name}", "default": default}
+        if dataclasses.is_dataclass(kind):
+            continue
+        kwargs: dict = {"dest": f"{cls.__name__}.{field.name}",
+                        "default": None if unset else default}
         if kind is bool:
             group.add_argument(_option(field.name), action=argparse.BooleanOptionalAction,
                                help=f"{help_text} (default: {default})", **kwargs)
@@ -44,10 +49,20 @@ def add_config_args(parser: argparse.ArgumentParser, cls, *, title: str | None =
         group.add_argument(_option(field.name), help=f"{help_text} (default: {shown})", **kwargs)
 
 
-def build(cls, namespace: argparse.Namespace):
-    """The dataclass `cls` from parsed arguments added by `add_config_args`."""
+def build(cls, namespace: argparse.Namespace, base=None, **nested):
+    """The dataclass `cls` from parsed arguments added by `add_config_args`: options parsed
+    as None (`unset`) take `base`'s value, and dataclass fields come from `nested` (by
+    default `base`'s, or the field's default)."""
     values = {}
     for field in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(typing.get_type_hints(cls)[field.name]):
+            if field.name in nested:
+                values[field.name] = nested[field.name]
+            elif base is not None:
+                values[field.name] = getattr(base, field.name)
+            continue
         value = getattr(namespace, f"{cls.__name__}.{field.name}")
+        if value is None and base is not None:
+            value = getattr(base, field.name)
         values[field.name] = tuple(value) if isinstance(value, list) else value
     return cls(**values)

@@ -130,7 +130,7 @@ def sample_pinball(config: PinballConfig, options: tuple[Option, ...], trajector
         for i, option in enumerate(options):
             mine = alive & (running == i)
             if mine.any():
-                ended = option.stops(nxt[mine], option_steps[mine])
+                ended = option.stops(nxt[mine], option_steps[mine], rng)
                 running[np.flatnonzero(mine)[ended]] = -1
         states = np.where(alive[:, None], nxt, states)
         alive &= ~terminated

@@ -61,14 +61,28 @@ class Option:
     max_steps: int | None = None
     """Cap on one run's duration in primitive steps (None: no cap). An option that cannot
     reach its termination set would otherwise hold the agent for the rest of the episode."""
+    stop_probability: float = 0.0
+    """beta(s) beyond the termination set: the probability that a run ends after any step
+    (DIAYN's skills as options: 0.1, and an empty termination set)."""
 
-    def stops(self, next_obs: np.ndarray, steps: np.ndarray | int) -> np.ndarray:
+    def __post_init__(self):
+        if not 0 <= self.stop_probability <= 1:
+            raise ConfigError("an option's stop_probability must be a probability in [0, 1], "
+                              f"got {self.stop_probability}")
+
+    def stops(self, next_obs: np.ndarray, steps: np.ndarray | int,
+              rng: np.random.Generator | None = None) -> np.ndarray:
         """Where a run that has taken `steps` primitive steps and arrived in `next_obs` ends:
-        in the termination set, or at the duration cap."""
-        reached = np.asarray(self.termination(next_obs), dtype=bool)
-        if self.max_steps is None:
-            return reached
-        return reached | (np.asarray(steps) >= self.max_steps)
+        in the termination set, at the duration cap, or by chance (`stop_probability`, drawn
+        from `rng`, which an option that stops by chance needs)."""
+        ended = np.asarray(self.termination(next_obs), dtype=bool)
+        if self.max_steps is not None:
+            ended = ended | (np.asarray(steps) >= self.max_steps)
+        if self.stop_probability > 0:
+            if rng is None:
+                raise ValueError("this option stops by chance: pass rng= to stops()")
+            ended = ended | (rng.random(ended.shape) < self.stop_probability)
+        return ended
 
 
 def capped(option: Option, steps: int) -> Option:

@@ -155,3 +155,18 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
     return path
+
+
+SKILL_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+
+
+def plot_skill_walks(walks: np.ndarray, labels: np.ndarray, draw_map, ax: Axes,
+                     max_per_skill: int = 5) -> None:
+    """Walks of DIAYN's skills, (walks, steps + 1, >= 2) positions (NaN after an end), one
+    colour per skill (`labels`), over a map that `draw_map(ax)` draws."""
+    draw_map(ax)
+    for z in np.unique(labels):
+        for i, walk in enumerate(walks[labels == z][:max_per_skill]):
+            ax.plot(walk[:, 0], walk[:, 1], color=SKILL_COLOURS[int(z) % len(SKILL_COLOURS)],
+                    linewidth=0.6, alpha=0.8, zorder=4, label=f"skill {z + 1}" if i == 0 else None)
+    ax.legend(fontsize=7, loc="lower right")

@@ -69,7 +69,7 @@ def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator,
             next_obs.append(nxt)
             continues.append(not terminated and t < steps - 1)
             current, ran = nxt, ran + 1
-            if running is not None and running.stops(nxt[None], ran)[0]:
+            if running is not None and running.stops(nxt[None], ran, rng)[0]:
                 running = None
             if terminated:
                 break

@@ -6,6 +6,7 @@ Values are validated on construction, so bad input fails early with a one-line m
 
     fields     the machinery: `arg`, `ConfigError`, dicts in and out, shared choice sets
     learners   the eigenfunction, Fourier Q-learning, double DQN, DDPG
+    diayn      DIAYN's pretraining and its SAC skill learner
     grid       grid worlds: sampling, options, discovery, the eigen/coverage/cover-time runs
     pinball    Pinball discovery and runs
     point      the MuJoCo point tasks' discovery and runs
@@ -13,6 +14,7 @@ Values are validated on construction, so bad input fails early with a one-line m
 Everything is imported from `covering.config` itself.
 """
 
+from covering.config.diayn import POINT_DIAYN, DIAYNConfig, SACConfig
 from covering.config.fields import (
     ADDED_SETTINGS,
     OPTION_REWARDS,
@@ -53,10 +55,11 @@ from covering.config.point import (
 
 __all__ = [
     "ADDED_SETTINGS", "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES", "ONLINE_DATA", "ONLINE_KEEP",
-    "OPTION_LEARNERS", "OPTION_REWARDS", "ORIENTATIONS", "PINBALL_METHODS", "POINT_F_INPUTS",
-    "POINT_TASKS", "WALK_ORIENTATIONS", "ConfigError", "CoverTimeRunConfig", "CoverageRunConfig",
-    "DDPGConfig", "DQNConfig", "DiscoveryConfig", "EigenConfig", "EigenRunConfig",
-    "GridSampleConfig", "OnlineConfig", "OptionConfig", "PinballDiscoveryConfig",
-    "PinballRunConfig", "PointDiscoveryConfig", "PointRunConfig", "QConfig", "arg", "from_dict",
-    "merge_fields", "settled", "to_dict", "with_values",
+    "OPTION_LEARNERS", "OPTION_REWARDS", "ORIENTATIONS", "PINBALL_METHODS", "POINT_DIAYN",
+    "POINT_F_INPUTS", "POINT_TASKS", "WALK_ORIENTATIONS", "ConfigError", "CoverTimeRunConfig",
+    "CoverageRunConfig", "DDPGConfig", "DIAYNConfig", "DQNConfig", "DiscoveryConfig",
+    "EigenConfig", "EigenRunConfig", "GridSampleConfig", "OnlineConfig", "OptionConfig",
+    "PinballDiscoveryConfig", "PinballRunConfig", "PointDiscoveryConfig", "PointRunConfig",
+    "QConfig", "SACConfig", "arg", "from_dict", "merge_fields", "settled", "to_dict",
+    "with_values",
 ]

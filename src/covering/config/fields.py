@@ -36,7 +36,7 @@ def require_choice(name: str, value, choices) -> None:
     require(value in choices, f"{name} must be one of {', '.join(choices)}, got {value!r}")
 
 
-PINBALL_METHODS = ("flat", "base-pretrained", "dco", "dco-online")
+PINBALL_METHODS = ("flat", "base-pretrained", "dco", "dco-online", "diayn")
 
 
 def require_agent_fields(run) -> None:
@@ -73,6 +73,11 @@ ADDED_SETTINGS = {"discovery.policy_inputs": "observation", "discovery.action_re
 its dotted path with the value that reproduces those results."""
 
 
+METHOD_TABLES = {"diayn": ("diayn",)}
+"""Tables of a run's config that only some methods read, by the methods: left out of ids and
+keys for the others, so that runs made before the table existed keep their ids."""
+
+
 def settled(data: dict, prefix: str = "") -> dict:
     """`data` (a config as `to_dict` gives it, at dotted path `prefix`) as ids and cache keys
     hold it: each of `ADDED_SETTINGS` left out while it has its old value, so an id or key
@@ -80,6 +85,8 @@ def settled(data: dict, prefix: str = "") -> dict:
     kept = {}
     for name, value in data.items():
         path = f"{prefix}{name}"
+        if not prefix and name in METHOD_TABLES and data.get("method") not in METHOD_TABLES[name]:
+            continue
         if isinstance(value, dict):
             inner = settled(value, f"{path}.")
             if inner or not value:   # a table of added settings alone goes with them

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from covering.config.diayn import DIAYNConfig
 from covering.config.fields import (
     OPTION_REWARDS,
     PINBALL_METHODS,
@@ -94,8 +95,9 @@ class PinballRunConfig:
 
     method: str = arg("dco", "flat (primitives only), base-pretrained (flat, first trained on "
                              "the reward for as many episodes as discovery sampled), dco "
-                             "(options discovered first) or dco-online (options discovered "
-                             "while learning, from the agent's own transitions)",
+                             "(options discovered first), dco-online (options discovered "
+                             "while learning, from the agent's own transitions) or diayn "
+                             "(DIAYN's skills pretrained first, used as options)",
                       choices=PINBALL_METHODS)
     options: int = arg(3, "options to discover (dco; dco-online: the most it builds); "
                           "base-pretrained pretrains for options x trajectories episodes")
@@ -107,9 +109,15 @@ class PinballRunConfig:
     q: QConfig = arg(QConfig(), "Fourier Q-learning of the agent and the option policies")
     online: OnlineConfig = arg(OnlineConfig(), "dco-online: when options are built, and from "
                                                "what (discovery's sampling settings unused)")
+    diayn: DIAYNConfig = arg(DIAYNConfig(), "diayn: the skills' pretraining (it learns "
+                                            "diayn.skills, and the agent gets the first "
+                                            "`options` of them)")
 
     def __post_init__(self):
         require_agent_fields(self)
+        require(self.method != "diayn" or self.options <= self.diayn.skills,
+                f"method diayn with options {self.options} needs at least that many skills, "
+                f"got diayn.skills {self.diayn.skills}")
         require(self.method != "dco-online" or self.discovery.orient != "farthest-primitive",
                 "orient farthest-primitive needs walks over primitives alone, which online "
                 "discovery does not sample: choose away, toward, none or farthest")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from covering.config.diayn import POINT_DIAYN, DIAYNConfig
 from covering.config.fields import (
     OPTION_REWARDS,
     ORIENTATIONS,
@@ -76,8 +77,9 @@ class PointRunConfig:
                     choices=POINT_TASKS)
     method: str = arg("dco", "flat (primitives only), base-pretrained (flat, first trained on "
                              "the task for options x discovery episodes), dco (options "
-                             "discovered first) or dco-online (options discovered while "
-                             "learning, from the agent's own transitions)",
+                             "discovered first), dco-online (options discovered while "
+                             "learning, from the agent's own transitions) or diayn (DIAYN's "
+                             "skills pretrained first, used as options)",
                       choices=PINBALL_METHODS)
     options: int = arg(3, "options to discover (dco; dco-online: the most it builds); "
                           "base-pretrained pretrains for options x discovery.episodes episodes")
@@ -101,10 +103,16 @@ class PointRunConfig:
                                "tries from the start keep their own")
     online: OnlineConfig = arg(OnlineConfig(), "dco-online: when options are built, and from "
                                                "what (discovery's sampling settings unused)")
+    diayn: DIAYNConfig = arg(POINT_DIAYN, "diayn: the skills' pretraining, the paper's "
+                                          "point-task networks (the agent gets the first "
+                                          "`options` of diayn.skills)")
 
     def __post_init__(self):
         require_choice("task", self.task, POINT_TASKS)
         require_agent_fields(self)
+        require(self.method != "diayn" or self.options <= self.diayn.skills,
+                f"method diayn with options {self.options} needs at least that many skills, "
+                f"got diayn.skills {self.diayn.skills}")
         require(self.option_steps >= 0,
                  f"option_steps must be >= 0 (0: the options' own cap), got {self.option_steps}")
         require(self.replay >= self.dqn.batch_size,

@@ -98,3 +98,39 @@ def _option_f(run_dir: Path, i: int):
     from covering.eigenfunction import Eigenfunction
 
     return Eigenfunction.load(run_dir / "options" / f"option-{i}")
+
+
+def skill_walks_figure(run_dir: str | Path, out_dir: str | Path, draw_map,
+                       name: str = "diayn_skills.png") -> list[Path]:
+    """Where each of DIAYN's skills goes: the walks one diayn run saved (skills/walks.npy),
+    over the map `draw_map(ax)` draws, titled with the held-out discriminator accuracy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from covering.io import read_json
+    from covering.plots import plot_skill_walks, save_figure
+
+    run_dir = Path(run_dir)
+    walks = np.load(run_dir / "skills" / "walks.npy", allow_pickle=False)
+    labels = np.load(run_dir / "skills" / "labels.npy", allow_pickle=False)
+    summary = read_json(run_dir / "summary.json")
+    fig = Figure(figsize=(4.2, 4.4))
+    ax = fig.add_subplot()
+    plot_skill_walks(walks, labels, draw_map, ax)
+    accuracy = summary["metrics"].get("diayn_accuracy")
+    ax.set_title(f"DIAYN skills, seed {summary['seed']}\nheld-out discriminator accuracy "
+                 f"{accuracy:.2f}" if accuracy is not None else "DIAYN skills", fontsize=9)
+    return [save_figure(fig, Path(out_dir) / name)]
+
+
+def first_skill_run(root, keep=None) -> Path | None:
+    """The lowest seed's run that saved DIAYN skill walks, among the runs `keep(run_dir)`
+    holds true for (all by default), or None."""
+    from covering.experiments.report import load_results
+
+    runs = sorted((r for r in load_results(root).runs
+                   if (r["dir"] / "skills" / "walks.npy").is_file()
+                   and (keep is None or keep(r["dir"]))), key=lambda r: r["seed"])
+    return runs[0]["dir"] if runs else None

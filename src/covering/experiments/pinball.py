@@ -7,7 +7,10 @@
     base-pretrained:  flat, first trained on the task reward for as many episodes as
                       discovery sampled (options x trajectories), then evaluated the same way;
     dco-online:       learn the task from primitives alone while options are built from the
-                      agent's own transitions (`covering.online`), then summarised as dco's.
+                      agent's own transitions (`covering.online`), then summarised as dco's;
+    diayn:            pretrain DIAYN's skills without reward (`covering.diayn`; once per
+                      seed, through the cache), then learn the task with primitives plus
+                      the first `options` skills as options.
 
 Every method learns for `episodes` episodes; metrics.csv holds each episode's return. A dco run
 also saves its options (`options/`) and the Figure 4 data (`figure4/*.npy`), and summarises
@@ -94,6 +97,9 @@ def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
             summary.update(figure4_data(pinball, options, np.random.default_rng([seed, 13]),
                                         ctx.directory))
         summary["thresholds"] = [o.threshold for o in options]
+    if config.method == "diayn":
+        options, record = pinball_skill_options(pinball, config, seed, ctx)
+        summary.update(record)
     agent = HierarchicalAgent.fourier(basis, N_ACTIONS, options, config.q)
     pretraining = (config.options * config.discovery.trajectories
                    if config.method == "base-pretrained" else 0)
@@ -116,13 +122,38 @@ def pinball_task(config: PinballRunConfig, seed: int, ctx) -> dict:
     return summary
 
 
+def pinball_skill_options(pinball, config: PinballRunConfig, seed: int, ctx
+                          ) -> tuple[tuple, dict]:
+    """DIAYN's skills in `pinball`, pretrained (or read from the cache), as the first
+    `config.options` options, and what the run reports of them."""
+    from covering.diayn import pretrain_cached, skill_record
+    from covering.discovery import env_identity
+    from covering.envs.pinball.env import PinballEnv, observation_space
+
+    space = observation_space(pinball)
+    skills = pretrain_cached(lambda: PinballEnv(pinball), space.low, space.high, config.diayn,
+                             seed, env_name=pinball.name, env_parts=env_identity(pinball),
+                             cache=ctx.cache, log=ctx.log)
+    envs = [PinballEnv(pinball) for _ in range(config.diayn.parallel)]
+    return (skills.options(config.options, seed),
+            skill_record(skills, envs, seed, ctx.directory))
+
+
 def pinball_figures(root, folder) -> list:
-    """Figure 4a-d from the first dco-3 run of a sweep (or the first run that saved options)."""
-    from covering.experiments.figures import figure4
+    """Figure 4a-d from the first dco-3 run of a sweep (or the first run that saved options),
+    and where DIAYN's skills go, from its first diayn run."""
+    from covering.experiments.figures import figure4, first_skill_run, skill_walks_figure
     from covering.experiments.report import first_dco_run
+    from covering.io import read_json
+    from covering.plots import pinball_axes
 
     run_dir = first_dco_run(root)
-    return [] if run_dir is None else figure4(run_dir, folder)
+    paths = [] if run_dir is None else figure4(run_dir, folder)
+    skills_dir = first_skill_run(root)
+    if skills_dir is not None:
+        env = read_json(skills_dir / "config.json")["config"]["env"]
+        paths += skill_walks_figure(skills_dir, folder, lambda ax: pinball_axes(env, ax))
+    return paths
 
 
 register(Task("pinball", PinballRunConfig, pinball_task,
@@ -130,9 +161,10 @@ register(Task("pinball", PinballRunConfig, pinball_task,
               key="mean_return",
               metrics=("mean_return", "final_return", "last100_return", "goal_rate",
                        "coverage_without_options", "coverage_with_first_option",
+                       "diayn_accuracy",
                        *(f"option{i}_{k}" for i in (1, 2, 3)
                          for k in ("picked", "reached_fraction", "reached_fraction_uncut",
                                    "mean_duration"))),
               timing=("seconds", "pretraining_seconds", "discovery_seconds",
-                      "option_seconds", "option_appeared_seconds"),
+                      "option_seconds", "option_appeared_seconds", "diayn_seconds"),
               curves=(("episode", "episode_return"),), figures=pinball_figures))

@@ -7,7 +7,10 @@ online (Section 4.2, Figure 3j-l), one run per seed and task.
     base-pretrained:  flat, first trained on the task reward for as many episodes as discovery
                       sampled (options x discovery episodes), then evaluated the same way;
     dco-online:       learn the task from primitives alone while options are built from the
-                      agent's own transitions (`covering.online`).
+                      agent's own transitions (`covering.online`);
+    diayn:            pretrain DIAYN's skills without reward (`covering.diayn`, continuous
+                      SAC; once per seed and task, through the cache), then learn the task
+                      with primitives plus the first `options` skills as options.
 
 The high level is a double DQN (the paper's Appendix A.2) over `PRIMITIVES`, a fixed set of
 the robot's actions, plus the options. The paper does not say how a DQN picks a continuous
@@ -117,6 +120,9 @@ def point_task(config: PointRunConfig, seed: int, ctx) -> dict:
         summary["thresholds"] = [o.threshold for o in options]
         if config.option_steps:
             options = tuple(capped(o, config.option_steps) for o in options)
+    if config.method == "diayn":
+        options, record = point_skill_options(config, observe_block, seed, ctx)
+        summary.update(record)
     low, high = observation_bounds(layout, observe_block, config.max_steps)
     agent = HierarchicalAgent(DQNHighLevel(low, high, len(PRIMITIVES) + len(options), config.dqn,
                                            seed=int(rng.integers(2**31)),
@@ -146,6 +152,31 @@ def point_task(config: PointRunConfig, seed: int, ctx) -> dict:
     return summary
 
 
+def point_skill_options(config: PointRunConfig, observe_block: bool, seed: int, ctx
+                        ) -> tuple[tuple, dict]:
+    """DIAYN's skills in the point task, pretrained (or read from the cache), as the first
+    `config.options` options (cut at `option_steps` where set), and what the run reports of
+    them."""
+    from covering.diayn import pretrain_cached, skill_record
+    from covering.envs.point.env import PointEnv, observation_bounds
+    from covering.options import capped
+    from covering.point_discovery import point_env_name
+
+    def make_env():
+        return PointEnv(config.task, observe_block=observe_block)
+
+    low, high = observation_bounds(make_env().layout, observe_block, config.diayn.steps)
+    skills = pretrain_cached(make_env, low, high, config.diayn, seed,
+                             env_name=point_env_name(config.task, observe_block),
+                             env_parts={"task": config.task, "observe_block": observe_block},
+                             cache=ctx.cache, log=ctx.log)
+    options = skills.options(config.options, seed)
+    if config.option_steps:
+        options = tuple(capped(o, config.option_steps) for o in options)
+    envs = [make_env() for _ in range(config.diayn.parallel)]
+    return options, skill_record(skills, envs, seed, ctx.directory)
+
+
 def capped_builder(build, steps: int):
     """`build` with each option it makes cut at `steps` when the agent runs it
     (`PointRunConfig.option_steps`)."""
@@ -162,24 +193,36 @@ def capped_builder(build, steps: int):
 
 def point_figures(root, folder) -> list:
     """Figure 4e-g from the first PointMaze dco-3 run of a sweep (or its first PointMaze run
-    that saved options)."""
-    from covering.experiments.point_figures import point_figure4
+    that saved options), and where DIAYN's skills go in each task, from its first diayn
+    run there."""
+    from covering.envs.point.layouts import LAYOUTS
+    from covering.experiments.figures import first_skill_run, skill_walks_figure
+    from covering.experiments.point_figures import draw_layout, point_figure4
     from covering.experiments.report import first_dco_run
     from covering.io import read_json
 
-    run_dir = first_dco_run(
-        root, keep=lambda d: read_json(d / "config.json")["config"]["task"] == "maze")
-    return [] if run_dir is None else point_figure4(run_dir, folder)
+    def task_of(run_dir):
+        return read_json(run_dir / "config.json")["config"]["task"]
+
+    run_dir = first_dco_run(root, keep=lambda d: task_of(d) == "maze")
+    paths = [] if run_dir is None else point_figure4(run_dir, folder)
+    for task, layout in LAYOUTS.items():
+        skills_dir = first_skill_run(root, keep=lambda d, t=task: task_of(d) == t)
+        if skills_dir is not None:
+            paths += skill_walks_figure(skills_dir, folder,
+                                        lambda ax, layout=layout: draw_layout(layout, ax),
+                                        name=f"diayn_skills_{task}.png")
+    return paths
 
 
 register(Task("point", PointRunConfig, point_task,
               columns=("episode", "episode_return", "steps", "goal", "options"),
               key="mean_return",
               metrics=("mean_return", "final_return", "last100_return", "goal_rate",
-                       "corridor_without_5", "corridor_with_5",
+                       "corridor_without_5", "corridor_with_5", "diayn_accuracy",
                        *(f"option{i}_{k}" for i in (1, 2, 3)
                          for k in ("reach_rate", "picked", "reached_fraction",
                                    "mean_duration"))),
               timing=("seconds", "pretraining_seconds", "discovery_seconds",
-                      "option_seconds", "option_appeared_seconds"),
+                      "option_seconds", "option_appeared_seconds", "diayn_seconds"),
               curves=(("episode", "episode_return"),), figures=point_figures))

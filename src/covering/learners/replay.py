@@ -3,6 +3,7 @@ overwritten first, uniform minibatches from an explicit generator."""
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 
@@ -26,6 +27,20 @@ class Replay:
         self._next = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
         self.stored += 1
+
+    def extend(self, **rows) -> None:
+        """Store a batch of rows (every field, first axis the batch), as `add` would one at a
+        time."""
+        n = len(next(iter(rows.values())))
+        if n > self.capacity:
+            raise ValueError(f"a batch of {n} rows exceeds the replay's capacity "
+                             f"{self.capacity}")
+        where = (self._next + torch.arange(n)) % self.capacity
+        for name, tensor in self._tensors.items():
+            tensor[where] = torch.as_tensor(np.asarray(rows[name]), dtype=tensor.dtype)
+        self._next = (self._next + n) % self.capacity
+        self.size = min(self.size + n, self.capacity)
+        self.stored += n
 
     def column(self, name: str) -> torch.Tensor:
         """Every row of one field (the first `size` are held, in no particular order)."""
