@@ -277,3 +277,22 @@ def test_runs_are_dispatched_in_blocks_of_five_seeds_point_by_point():
                                                                             sweep.seeds)]
     assert order == ([("gdo", s) for s in range(5)] + [("allo", s) for s in range(5)]
                      + [("gdo", 5), ("gdo", 6), ("allo", 5), ("allo", 6)])
+
+
+def test_an_archive_keeps_the_text_of_finished_runs_and_resumes(tmp_path, capsys):
+    out = tmp_path / "runs"
+    run_sweep(tiny_sweep(maps=("fourroom",), seeds=(0,)), out, backend="serial", progress=False)
+    some_run = next(p for p in out.iterdir() if p.is_dir() and not p.name.startswith("."))
+    (some_run / "weights.safetensors").write_bytes(b"\0" * 64)
+    (out / ".partial" / "unfinished").mkdir(parents=True)
+    assert main(["archive", str(out), str(tmp_path / "kept")]) == 0
+    assert "2 finished runs copied" in capsys.readouterr().out
+    kept = tmp_path / "kept"
+    assert sorted(p.name for p in kept.iterdir()) == sorted(
+        p.name for p in out.iterdir() if not p.name.startswith("."))
+    assert not list(kept.rglob("*.safetensors")) and not (kept / ".partial").exists()
+    assert snapshot(kept) == snapshot(out) and report_text(kept) == report_text(out)
+    # the archive is a results folder: --resume finds every run done, and runs the new ones
+    outcome = run_sweep(tiny_sweep(maps=("fourroom",), seeds=(0, 1)), kept, backend="serial",
+                        resume=True, progress=False)
+    assert outcome.skipped == 2 and len(outcome.finished) == 2

@@ -1,5 +1,5 @@
 """The `covering` command: `eigen`, `coverage`, `cover-time`, `sweep`, `report`, `experiment`,
-`discover`, `diayn`
+`discover`, `diayn`, `archive`
 (see `covering <command> --help`).
 
 Bad input ends with one line on stderr, `covering: error: ...`, and exit status 2.
@@ -149,6 +149,12 @@ def make_parser() -> argparse.ArgumentParser:
     add_config_args(diayn, DIAYNConfig, title="DIAYN", unset=True)
     add_config_args(diayn, SACConfig, title="SAC, the skill learner", unset=True)
 
+    archive = sub.add_parser("archive", help="copy a results folder's finished runs, text "
+                                             "files only (no weights), into another folder")
+    archive.add_argument("dir", metavar="DIR", help="the --out directory of a sweep")
+    archive.add_argument("dest", metavar="DEST", help="where the copy goes (a results folder "
+                                                     "that report reads and --resume extends)")
+
     report = sub.add_parser("report", help="tables over seeds, Welch t-tests and learning "
                                            "curves from a results directory")
     report.add_argument("dir", metavar="DIR", help="the --out directory of a sweep")
@@ -230,6 +236,11 @@ def run_experiment_command(args: argparse.Namespace) -> int:
         return run_discover(args)
     if args.command == "diayn":
         return run_diayn(args)
+    if args.command == "archive":
+        from covering.experiments.store import archive_runs
+
+        print(f"{archive_runs(args.dir, args.dest)} finished runs copied to {args.dest}")
+        return 0
     if args.command == "experiment":
         text, path = run_experiment(args.name, full=args.full, out=args.out,
                                     backend=args.backend, workers=args.workers,
@@ -303,7 +314,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command in ("sweep", "report", "experiment", "discover", "diayn"):
+        if args.command in ("sweep", "report", "experiment", "discover", "diayn", "archive"):
             return run_experiment_command(args)
         result = run(args)
     except KeyboardInterrupt:

@@ -188,3 +188,34 @@ def _plain(value):
     if hasattr(value, "tolist"):  # numpy scalar or array
         return value.tolist()
     return value
+
+
+ARCHIVED = (".json", ".csv", ".txt")
+
+
+def archive_runs(root: str | Path, dest: str | Path) -> int:
+    """Copy the finished runs of results folder `root` into `dest`, their text files only
+    (configs, metrics, summaries, logs: no weights or arrays), with the sweep's sweep.json,
+    so that `dest` is a results folder that `covering report` reads and `--resume` extends.
+    A run already in `dest` is replaced by its latest copy. Returns the runs copied."""
+    root, dest = Path(root), Path(dest)
+    if not (root / "sweep.json").is_file():
+        raise StoreError(f"{root} holds no sweep.json: give the --out folder of a sweep")
+    count = 0
+    for run_dir in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        if not is_complete(run_dir):
+            continue
+        staging = dest / ".partial" / run_dir.name
+        shutil.rmtree(staging, ignore_errors=True)
+        for path in run_dir.rglob("*"):
+            if path.is_file() and path.suffix in ARCHIVED:
+                target = staging / path.relative_to(run_dir)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(path, target)
+        if (dest / run_dir.name).exists():
+            shutil.rmtree(dest / run_dir.name)
+        os.replace(staging, dest / run_dir.name)
+        count += 1
+    shutil.rmtree(dest / ".partial", ignore_errors=True)
+    shutil.copy2(root / "sweep.json", dest / "sweep.json")
+    return count
