@@ -296,3 +296,20 @@ def test_an_archive_keeps_the_text_of_finished_runs_and_resumes(tmp_path, capsys
     outcome = run_sweep(tiny_sweep(maps=("fourroom",), seeds=(0, 1)), kept, backend="serial",
                         resume=True, progress=False)
     assert outcome.skipped == 2 and len(outcome.finished) == 2
+
+
+def test_cli_seeds_runs_some_seeds_first_and_the_rest_resume(tmp_path, capsys):
+    spec = tmp_path / "tiny.toml"
+    spec.write_text('name = "tiny-seeds"\ntask = "eigen"\nseeds = [0, 1]\n'
+                    '[base]\nsample = { transitions = 1000, walk_length = 20 }\n'
+                    'eigen = { train_steps = 20, batch_size = 32, hidden = [8] }\n'
+                    '[axes]\nmap = ["fourroom"]\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--seeds", "1", "--backend", "serial",
+                 "--no-progress"]) == 0
+    assert [r["seed"] for r in load_results(out).runs] == [1]
+    assert main(["sweep", str(spec), "--out", str(out), "--resume", "--backend", "serial",
+                 "--no-progress"]) == 0
+    assert "1 already done, 1 finished now" in capsys.readouterr().out
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "x"), "--seeds", "7"]) == 2
+    assert "--seeds [7] are not among the spec's seeds [0, 1]" in capsys.readouterr().err

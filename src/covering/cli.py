@@ -8,6 +8,7 @@ Bad input ends with one line on stderr, `covering: error: ...`, and exit status 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -91,6 +92,9 @@ def make_parser() -> argparse.ArgumentParser:
                             "(default: the CPU count)")
     sweep.add_argument("--resume", action="store_true",
                        help="skip finished runs in DIR and rerun unfinished ones from the start")
+    sweep.add_argument("--seeds", type=int, nargs="+", default=None, metavar="SEED",
+                       help="run only these of the spec's seeds, with the same run ids (the "
+                            "rest can follow later into the same DIR with --resume)")
     sweep.add_argument("--address", default=None,
                        help="Ray cluster address (--backend ray); without it, a local instance")
     sweep.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
@@ -255,7 +259,14 @@ def run_experiment_command(args: argparse.Namespace) -> int:
                                smooth=args.smooth)
         print(text, end="")
         return 0
-    outcome = run_sweep(load_sweep(args.spec), args.out, backend=args.backend,
+    sweep = load_sweep(args.spec)
+    if args.seeds is not None:
+        unknown = sorted(set(args.seeds) - set(sweep.seeds))
+        if unknown:
+            raise ValueError(f"--seeds {unknown} are not among the spec's seeds "
+                             f"{list(sweep.seeds)}: choose from those")
+        sweep = dataclasses.replace(sweep, seeds=tuple(s for s in sweep.seeds if s in args.seeds))
+    outcome = run_sweep(sweep, args.out, backend=args.backend,
                         workers=args.workers, resume=args.resume, address=args.address,
                         progress=args.progress,
                         cache=False if args.no_cache else (args.cache or True))
