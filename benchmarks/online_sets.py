@@ -7,6 +7,7 @@ states in its set, the set's centroid (x, y), and its overlap with each offline 
 (Jaccard, |A & B| / |A | B|). The figure shades each set over the map (at zero velocity, and
 in PointMaze at zero heading), online above, offline below, for one seed. `--task` is pinball
 (Pinball's medium map) or maze (PointMaze, whose offline options live in point-offline).
+Without `--offline`, the online sets alone: shares, centroids and the figure's top row.
 
     python benchmarks/online_sets.py --online runs/pinball-online --offline runs/pinball-offline \
         --seeds 0 1 2 3 4 --out docs/results/online_sets.json --plot docs/results/online/sets.png
@@ -133,7 +134,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", choices=sorted(DOMAINS), default="pinball")
     parser.add_argument("--online", required=True, help="online results directory")
-    parser.add_argument("--offline", required=True, help="offline results directory")
+    parser.add_argument("--offline", help="offline results directory (without it: the online "
+                                          "sets alone)")
     parser.add_argument("--online-agent", default="dco-online-3")
     parser.add_argument("--offline-agent", default="dco-3")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
@@ -151,8 +153,8 @@ def main() -> None:
     for seed in args.seeds:
         online, _ = load_options(run_dir(Path(args.online), args.online_agent, seed) / "options",
                                  env=domain.env)
-        offline, _ = load_options(run_dir(Path(args.offline), args.offline_agent, seed)
-                                  / "options", env=domain.env)
+        offline = () if args.offline is None else load_options(
+            run_dir(Path(args.offline), args.offline_agent, seed) / "options", env=domain.env)[0]
         rows = compare_sets(online, offline, domain.probe(seed))
         results[str(seed)] = rows
         for r in rows:
