@@ -12,6 +12,7 @@ Pinball, 15 in a point task, on the 2-core machine). `--plot` draws the first se
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import time
 
@@ -49,9 +50,15 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--out", help="write the results here (JSON)")
     parser.add_argument("--plot", help="draw the first seed's skill walks here (PNG)")
+    parser.add_argument("--target-entropy", type=float, default=None,
+                        help="discrete SAC's target entropy, a fraction of log |A| "
+                             "(default: the config's)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     config = POINT_DIAYN if args.env.startswith("covering/Point") else DIAYNConfig()
+    if args.target_entropy is not None:
+        config = dataclasses.replace(config, sac=dataclasses.replace(
+            config.sac, target_entropy=args.target_entropy))
     make_env, low, high = gym_env_parts(args.env, config.steps)
     results, lines = {}, ["| seed | held-out accuracy | per skill | updates | seconds |",
                           "|---:|---:|---|---:|---:|"]

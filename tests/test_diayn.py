@@ -107,9 +107,8 @@ def test_gaussian_sac_finds_the_best_action_of_a_one_step_problem():
     assert abs(actions.mean() - 0.5) < 0.1 and actions.std() < 0.25
 
 
-# A budget that separates 3 skills in the empty box in seconds. The lower entropy target
-# (0.5 log |A| against the reference's 0.98) lets skills commit sooner; the default needs the
-# full budget (benchmarks/diayn_separation.py).
+# A budget that separates 3 skills in the empty box in seconds, with DIAYN's own entropy
+# target (0.5 log |A|); the full budget is benchmarks/diayn_separation.py's.
 FAST = DIAYNConfig(episodes=60, steps=300, learning_starts=500, updates_per_step=2,
                    discriminator_hidden=(64, 64), held_out_episodes=3,
                    sac=SACConfig(hidden=(64, 64), target_entropy=0.5))

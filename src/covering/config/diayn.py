@@ -20,7 +20,8 @@ class SACConfig:
     and the entropy weight alpha. Defaults are the reference DIAYN's (`haarnoja/sac`,
     `examples/mujoco_all_diayn.py`): 300-300 networks, Adam 3e-4, batch 128, tau 0.01; alpha
     fixed at its entropy scale 0.1 for continuous actions. Discrete actions (Pinball) learn
-    alpha towards a target entropy of `target_entropy` x log |A| (`Discrete-DIAYN-PyTorch`)."""
+    alpha towards a target entropy of `target_entropy` x log |A|: `Discrete-DIAYN-PyTorch`
+    uses 0.98, and DIAYN's pretraining takes 0.5 (`DIAYNConfig.sac`)."""
 
     hidden: tuple[int, ...] = arg((300, 300), "hidden layer widths of the policy and both Qs")
     lr: float = arg(3e-4, "Adam learning rate of the policy, the Qs and alpha")
@@ -66,7 +67,12 @@ class DIAYNConfig:
                                   "(the paper tried 0, 0.01, 0.1 and 0.5 and chose 0.1)")
     held_out_episodes: int = arg(5, "episodes per skill, after training, over whose states the "
                                     "discriminator's held-out accuracy is measured")
-    sac: SACConfig = arg(SACConfig(), "the skill learner")
+    sac: SACConfig = arg(SACConfig(target_entropy=0.5),
+                         "the skill learner. Its discrete target entropy is 0.5 log |A|: at "
+                         "0.98 log |A| (Discrete-DIAYN-PyTorch's) alpha grows to about 20 and "
+                         "holds every skill near uniform, and 3 skills in the empty Pinball box "
+                         "were told apart in 0.76 of held-out states (seed 0), against 1.00 at "
+                         "0.5 (seeds 0-2; docs/results/diayn.md)")
 
     def __post_init__(self):
         require(self.skills >= 1, f"skills must be at least 1, got {self.skills}")
