@@ -313,3 +313,21 @@ def test_cli_seeds_runs_some_seeds_first_and_the_rest_resume(tmp_path, capsys):
     assert "1 already done, 1 finished now" in capsys.readouterr().out
     assert main(["sweep", str(spec), "--out", str(tmp_path / "x"), "--seeds", "7"]) == 2
     assert "--seeds [7] are not among the spec's seeds [0, 1]" in capsys.readouterr().err
+
+
+def test_a_spec_may_drop_points_that_never_finished(tmp_path):
+    out = tmp_path / "narrowed"
+    wide = tiny_sweep(maps=("fourroom", "GridMaze-19"), seeds=(0,))
+    kept = [r.run_id for r in expand(wide) if r.labels["map"] == "fourroom"]
+    # a sweep killed after its fourroom runs: the GridMaze-19 ones never finished
+    run_sweep(tiny_sweep(maps=("fourroom",), seeds=(0,)), out, backend="serial", progress=False)
+    record = json.loads((out / "sweep.json").read_text())
+    record["runs"] = [r.run_id for r in expand(wide)]
+    (out / "sweep.json").write_text(json.dumps(record))
+    narrow = tiny_sweep(maps=("fourroom",), seeds=(0,))
+    outcome = run_sweep(narrow, out, backend="serial", resume=True, progress=False)
+    assert outcome.skipped == 2 and json.loads((out / "sweep.json").read_text())["runs"] == kept
+    # a finished run outside the spec still refuses it
+    with pytest.raises(StoreError, match="edited spec"):
+        run_sweep(tiny_sweep(maps=("fourroom",), seeds=(1,)), out, backend="serial",
+                  resume=True, progress=False)

@@ -80,14 +80,16 @@ class ResultsStore:
         """Check DIR may take this sweep, record it, clear unfinished runs; returns the ids of
         the runs already complete. A spec extended with new points (an added agent, say)
         takes the folder of its earlier self: each earlier run keeps its id, and only the new
-        ones run."""
+        ones run. So does a spec that drops points none of whose runs finished (they move to
+        a spec of their own, say): every finished run in DIR must be one of this spec's."""
         record = {**sweep_record, "runs": run_ids}
         path = self.root / "sweep.json"
         done = [r for r in run_ids if is_complete(self.root / r)]
         if path.is_file():
             previous = read_json(path)
-            earlier = previous.get("runs", [])
-            if previous.get("name") != record["name"] or not set(earlier) <= set(run_ids):
+            dropped = set(previous.get("runs", [])) - set(run_ids)
+            finished_elsewhere = [r for r in dropped if is_complete(self.root / r)]
+            if previous.get("name") != record["name"] or finished_elsewhere:
                 raise StoreError(f"{self.root} holds results of another sweep "
                                  f"({previous.get('name')!r}, {len(previous.get('runs', []))} "
                                  "runs) or of an edited spec: choose another --out")
