@@ -331,3 +331,17 @@ def test_a_spec_may_drop_points_that_never_finished(tmp_path):
     with pytest.raises(StoreError, match="edited spec"):
         run_sweep(tiny_sweep(maps=("fourroom",), seeds=(1,)), out, backend="serial",
                   resume=True, progress=False)
+
+
+def test_reuse_copies_runs_finished_elsewhere_under_the_same_id(tmp_path, capsys):
+    first = tmp_path / "first"
+    run_sweep(tiny_sweep(name="first", maps=("fourroom",), seeds=(0,)), first, backend="serial",
+              progress=False)
+    wider = tiny_sweep(name="wider", maps=("fourroom",), seeds=(0, 1))
+    out = tmp_path / "wider"
+    outcome = run_sweep(wider, out, backend="serial", progress=False, reuse=(first,))
+    assert sorted(outcome.reused) == sorted(p.name for p in first.iterdir()
+                                            if p.is_dir() and not p.name.startswith("."))
+    assert len(outcome.finished) == 2 and outcome.skipped == 0
+    kept = {r: v for r, v in snapshot(out).items() if r in outcome.reused}
+    assert kept == snapshot(first)

@@ -92,6 +92,10 @@ def make_parser() -> argparse.ArgumentParser:
                             "(default: the CPU count)")
     sweep.add_argument("--resume", action="store_true",
                        help="skip finished runs in DIR and rerun unfinished ones from the start")
+    sweep.add_argument("--reuse", action="append", default=[], metavar="DIR",
+                       help="another results folder: a run finished there under the same id "
+                            "(same task, config, seed and labels) is copied in, not run "
+                            "(repeatable)")
     sweep.add_argument("--seeds", type=int, nargs="+", default=None, metavar="SEED",
                        help="run only these of the spec's seeds, with the same run ids (the "
                             "rest can follow later into the same DIR with --resume)")
@@ -269,7 +273,10 @@ def run_experiment_command(args: argparse.Namespace) -> int:
     outcome = run_sweep(sweep, args.out, backend=args.backend,
                         workers=args.workers, resume=args.resume, address=args.address,
                         progress=args.progress,
-                        cache=False if args.no_cache else (args.cache or True))
+                        cache=False if args.no_cache else (args.cache or True),
+                        reuse=tuple(args.reuse))
+    if outcome.reused:
+        print(f"{len(outcome.reused)} finished runs copied from {', '.join(args.reuse)}")
     print(f"{outcome.total} runs in {outcome.out}: {outcome.skipped} already done, "
           f"{len(outcome.finished)} finished now, {len(outcome.failed)} failed")
     for run_id, error in outcome.failed.items():

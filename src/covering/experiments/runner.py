@@ -33,6 +33,7 @@ class SweepOutcome:
     skipped: int          # already complete before this call (--resume)
     finished: list[str]   # run ids completed by this call
     failed: dict          # run id -> one-line error
+    reused: tuple = ()    # run ids copied, finished, from the folders of `reuse`
 
 
 def _jobs(runs: list[Run], store: ResultsStore, cache: Path | None) -> list[tuple]:
@@ -144,11 +145,14 @@ def _line(outcome: dict, key: str) -> str:
 
 def run_sweep(sweep: Sweep, out: str | Path, *, backend: str = "local",
               workers: int | None = None, resume: bool = False, address: str | None = None,
-              progress: bool = True, cache: str | Path | None | bool = True) -> SweepOutcome:
+              progress: bool = True, cache: str | Path | None | bool = True,
+              reuse: tuple = ()) -> SweepOutcome:
     """Run every run of `sweep` not yet complete in `out`; failures are kept and listed.
 
     `cache` is the discovery cache's folder: True for `default_cache(out)`, False or None for
-    none. With Ray on several nodes it must be on a filesystem they share, like `out`."""
+    none. With Ray on several nodes it must be on a filesystem they share, like `out`.
+    `reuse` names other results folders: a run finished there under the same id (the same
+    task, config, seed and labels, so the same numbers) is copied in instead of run."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: choose {', '.join(BACKENDS)}")
     workers = (os.cpu_count() or 1) if workers is None else workers
@@ -163,6 +167,9 @@ def run_sweep(sweep: Sweep, out: str | Path, *, backend: str = "local",
     finished, failed = [], {}
     with store.lock():
         done = store.prepare(sweep_to_dict(sweep), [r.run_id for r in runs], resume)
+        reused = store.copy_finished([r.run_id for r in runs if r.run_id not in set(done)],
+                                     [Path(d) for d in reuse])
+        done = [*done, *reused]
         todo = dispatch_order([r for r in runs if r.run_id not in set(done)], sweep.seeds)
         bar = tqdm(total=len(runs), initial=len(done), unit="run", desc=sweep.name,
                    disable=not progress, dynamic_ncols=True)
@@ -179,4 +186,5 @@ def run_sweep(sweep: Sweep, out: str | Path, *, backend: str = "local",
         bar.close()
         with contextlib.suppress(OSError):
             store.partial_dir("x").parent.rmdir()  # empty once every run has moved into place
-    return SweepOutcome(Path(out), len(runs), len(done), finished, failed)
+    return SweepOutcome(Path(out), len(runs), len(done) - len(reused), finished, failed,
+                        tuple(reused))

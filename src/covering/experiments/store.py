@@ -106,6 +106,21 @@ class ResultsStore:
         atomic_write_json(path, record)
         return done
 
+    def copy_finished(self, run_ids: list[str], sources: list[Path]) -> list[str]:
+        """Copy each of `run_ids` finished in one of `sources` (the first that has it) into
+        place, whole, with one rename; returns the ids copied."""
+        copied = []
+        for run_id in run_ids:
+            source = next((d / run_id for d in sources if is_complete(d / run_id)), None)
+            if source is None or source.resolve() == (self.root / run_id).resolve():
+                continue
+            staging = self.partial_dir(run_id)
+            shutil.rmtree(staging, ignore_errors=True)
+            shutil.copytree(source, staging)
+            os.replace(staging, self.root / run_id)
+            copied.append(run_id)
+        return copied
+
     def partial_dir(self, run_id: str) -> Path:
         return self.root / ".partial" / run_id
 
