@@ -96,6 +96,24 @@ class PointMaze:
 
         return sample_point("maze", 100, 1000, np.random.default_rng([seed, 99])).obs
 
+    def area(self, option) -> dict:
+        """The set over the maze's free space at zero heading: its share of the free area,
+        its centroid and its median path distance from the start along the corridor."""
+        from covering.experiments.point_figures import termination_grid
+        from covering.point_discovery import corridor_distance
+
+        xs, ys, mask = termination_grid(option, self.layout)
+        xx, yy = np.meshgrid(xs, ys)
+        points = np.stack([xx.ravel(), yy.ravel()], axis=1)
+        free = self.layout.clearance(points) > 0
+        inside = points[free & mask.ravel()]
+        if not len(inside):
+            return {"area_share": 0.0, "area_centroid": [float("nan")] * 2,
+                    "corridor_median": float("nan")}
+        return {"area_share": float(mask.ravel()[free].mean()),
+                "area_centroid": inside.mean(axis=0).tolist(),
+                "corridor_median": float(np.median(corridor_distance(self.layout, inside)))}
+
     def draw(self, option, ax) -> None:
         from covering.experiments.point_figures import draw_layout, termination_grid
 
@@ -117,8 +135,10 @@ def plot_sets(online: tuple, offline: tuple, path: str, seed: int, domain) -> No
     from covering.plots import save_figure
 
     columns = max(len(online), len(offline))
-    fig, axes = plt.subplots(2, columns, figsize=(3 * columns, 6), squeeze=False)
-    for row, (name, options) in enumerate((("online", online), ("offline", offline))):
+    rows = [("online", online), ("offline", offline)] if offline else [("online", online)]
+    fig, axes = plt.subplots(len(rows), columns, figsize=(3 * columns, 3 * len(rows)),
+                             squeeze=False)
+    for row, (name, options) in enumerate(rows):
         for i in range(columns):
             ax = axes[row, i]
             if i < len(options):
@@ -147,21 +167,35 @@ def main() -> None:
     from covering.saved_options import load_options
 
     domain = DOMAINS[args.task]()
-    results, lines = {}, ["| seed | online option | share of probe states | centroid (x, y) | "
-                          "closest offline option | Jaccard | its share |",
-                          "|---:|---:|---:|---|---:|---:|---:|"]
+    if args.offline is None:
+        lines = ["| seed | online option | share of the free area | its centroid (x, y) | "
+                 "median path distance from the start | share of probe states |",
+                 "|---:|---:|---:|---|---:|---:|"]
+    else:
+        lines = ["| seed | online option | share of probe states | centroid (x, y) | "
+                 "closest offline option | Jaccard | its share |",
+                 "|---:|---:|---:|---|---:|---:|---:|"]
+    results = {}
     for seed in args.seeds:
         online, _ = load_options(run_dir(Path(args.online), args.online_agent, seed) / "options",
                                  env=domain.env)
         offline = () if args.offline is None else load_options(
             run_dir(Path(args.offline), args.offline_agent, seed) / "options", env=domain.env)[0]
         rows = compare_sets(online, offline, domain.probe(seed))
+        if hasattr(domain, "area"):
+            rows = [{**r, **domain.area(o)} for r, o in zip(rows, online, strict=True)]
         results[str(seed)] = rows
         for r in rows:
-            lines.append(f"| {seed} | {r['option']} | {r['share']:.3f} | "
-                         f"({r['centroid'][0]:.2f}, {r['centroid'][1]:.2f}) | "
-                         f"{r['best_offline']} | {r['best_jaccard']:.2f} | "
-                         f"{r['offline_share']:.3f} |")
+            if args.offline is None:
+                cx, cy = r.get("area_centroid", r["centroid"])
+                area, far = r.get("area_share", np.nan), r.get("corridor_median", np.nan)
+                lines.append(f"| {seed} | {r['option']} | {area:.3f} | ({cx:.2f}, {cy:.2f}) | "
+                             f"{far:.1f} | {r['share']:.3f} |")
+            else:
+                lines.append(f"| {seed} | {r['option']} | {r['share']:.3f} | "
+                             f"({r['centroid'][0]:.2f}, {r['centroid'][1]:.2f}) | "
+                             f"{r['best_offline']} | {r['best_jaccard']:.2f} | "
+                             f"{r['offline_share']:.3f} |")
         if args.plot and seed == args.seeds[0]:
             plot_sets(online, offline, args.plot, seed, domain)
     meta = {"task": args.task, "online": args.online, "offline": args.offline,
