@@ -1,0 +1,82 @@
+"""What PointFall's online options are built from: per option of dco-online-3-bc (point-online's
+agent), how many of the agent's transitions so far have the block dropped into the chasm,
+PointFall's bottleneck, and how many of the option's termination set hold it. Offline, f
+finds that bottleneck only in data that holds it (point_fall_f.py); online data is the
+agent's first 2000-6000 steps. Runs each seed's agent for 7 episodes (its 3 options appear by
+step 6000) with the same config and seed as the sweep, so the options are the sweep's.
+
+    python benchmarks/point_fall_online_data.py --seeds 0 1 2 3 4 \
+        --out docs/results/point_fall_online_data.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from common import report  # noqa: E402
+from point_fall_f import BLOCK_Z, DROPPED_BELOW  # noqa: E402
+
+torch.set_num_threads(1)
+
+
+def one_seed(seed: int) -> list[dict]:
+    import covering.point_discovery as point_discovery
+    from covering.experiments.point import point_task
+    from covering.experiments.registry import RunContext
+    from covering.experiments.spec import expand, load_sweep
+
+    run = next(r for r in expand(load_sweep("point-online"))
+               if r.labels == {"agent": "dco-online-3-bc", "task": "fall"} and r.seed == seed)
+    config = run.config.__class__(**{**run.config.__dict__, "episodes": 7})
+    rows, original = [], point_discovery.point_online_builder
+
+    def recording_builder(*args, **kwargs):
+        build = original(*args, **kwargs)
+
+        def build_and_count(data, options, index):
+            found = build(data, options, index)
+            dropped = data.obs[:, BLOCK_Z] < DROPPED_BELOW
+            in_set = np.asarray(found.option.termination(data.obs), dtype=bool)
+            rows.append({"option": index + 1, "transitions": int(len(dropped)),
+                         "block_dropped": int(dropped.sum()),
+                         "set_share": float(in_set.mean()),
+                         "set_block_dropped": int((in_set & dropped).sum())})
+            return found
+
+        return build_and_count
+
+    point_discovery.point_online_builder = recording_builder
+    try:
+        point_task(config, seed, RunContext(("episode", "episode_return", "steps", "goal",
+                                             "options")))
+    finally:
+        point_discovery.point_online_builder = original
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    parser.add_argument("--out")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    results, lines = {}, ["| seed | option | agent's transitions | with the block dropped | "
+                          "set's share of them | set states with the block dropped |",
+                          "|---:|---:|---:|---:|---:|---:|"]
+    for seed in args.seeds:
+        results[str(seed)] = one_seed(seed)
+        for r in results[str(seed)]:
+            lines.append(f"| {seed} | {r['option']} | {r['transitions']} | {r['block_dropped']} "
+                         f"| {r['set_share']:.3f} | {r['set_block_dropped']} |")
+    report(args.out, args.json, results, {"agent": "point-online dco-online-3-bc, fall",
+                                          "dropped": f"block z < {DROPPED_BELOW}"},
+           "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
