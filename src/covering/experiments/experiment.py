@@ -10,8 +10,12 @@ figures, and one summary beside the paper's numbers.
     online                   reduced budget: pinball-online-quick
     online --full            the paper's budget: pinball-online (Figure 3i, and its main
                              comparison over 20 seeds, pinball-online-20) and point-online
-                             (Figures 3j-l), with when each option appeared and what online
-                             discovery cost
+                             (Figures 3j-l; PointMaze over 20 seeds, point-online-20), with
+                             when each option appeared and what online discovery cost
+
+A sweep whose runs an earlier sweep of the same experiment finished (the same ids: pinball-k's
+k = 30 is pinball-offline's dco-3, a 20-seed spec holds its 5-seed spec's runs) copies them
+(`run_sweep(..., reuse=...)`).
 """
 
 from __future__ import annotations
@@ -49,7 +53,8 @@ EXPERIMENTS = {
                                   full=("pinball-offline", "pinball-k")),
     "point-offline": Experiment(quick=("point-offline-quick",), full=("point-offline",)),
     "online": Experiment(quick=("pinball-online-quick",),
-                         full=("pinball-online", "pinball-online-20", "point-online")),
+                         full=("pinball-online", "pinball-online-20", "point-online",
+                               "point-online-20")),
 }
 
 
@@ -255,16 +260,19 @@ def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",
     out = Path(out)
     specs = EXPERIMENTS[name].full if full else EXPERIMENTS[name].quick
     sections = [f"# {name}{'' if full else ' (reduced budget)'}", ""]
+    done: list[Path] = []   # earlier sweeps' folders: a run they finished is copied, not rerun
     for spec_name in specs:
         sweep = load_sweep(spec_name)
         spec = sweep.name
         started = time.perf_counter()
         outcome = run_sweep(sweep, out / spec, backend=backend, workers=workers, resume=True,
-                            progress=progress)
+                            progress=progress, reuse=tuple(done))
+        done.append(out / spec)
         wall = time.perf_counter() - started
         _, report_path = write_report(out / spec)
         sections += [f"## {spec}", "",
                      f"{outcome.total} runs ({outcome.skipped} already done, "
+                     f"{len(outcome.reused)} copied from the sweeps above, "
                      f"{len(outcome.finished)} run now in {wall:.0f} s wall, "
                      f"{len(outcome.failed)} failed); full report: "
                      f"[{report_path.relative_to(out)}]({report_path.relative_to(out)})", ""]
