@@ -7,11 +7,15 @@ step 6000) with the same config and seed as the sweep, so the options are the sw
 
     python benchmarks/point_fall_online_data.py --seeds 0 1 2 3 4 \
         --out docs/results/point_fall_online_data.json
+    python benchmarks/point_fall_online_data.py --spec point-online-ablation \
+        --agent dco-online-3-bc-late --episodes 61 \
+        --out docs/results/point_fall_online_data_late.json
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -24,15 +28,16 @@ from point_fall_f import BLOCK_Z, DROPPED_BELOW  # noqa: E402
 torch.set_num_threads(1)
 
 
-def one_seed(seed: int) -> list[dict]:
+def one_seed(seed: int, spec: str = "point-online", agent: str = "dco-online-3-bc",
+             episodes: int = 7) -> list[dict]:
     import covering.point_discovery as point_discovery
     from covering.experiments.point import point_task
     from covering.experiments.registry import RunContext
     from covering.experiments.spec import expand, load_sweep
 
-    run = next(r for r in expand(load_sweep("point-online"))
-               if r.labels == {"agent": "dco-online-3-bc", "task": "fall"} and r.seed == seed)
-    config = run.config.__class__(**{**run.config.__dict__, "episodes": 7})
+    run = next(r for r in expand(load_sweep(spec))
+               if r.labels == {"agent": agent, "task": "fall"} and r.seed == seed)
+    config = dataclasses.replace(run.config, episodes=episodes)
     rows, original = [], point_discovery.point_online_builder
 
     def recording_builder(*args, **kwargs):
@@ -62,6 +67,10 @@ def one_seed(seed: int) -> list[dict]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    parser.add_argument("--spec", default="point-online")
+    parser.add_argument("--agent", default="dco-online-3-bc")
+    parser.add_argument("--episodes", type=int, default=7,
+                        help="episodes to run: enough for the agent's options to appear")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
@@ -69,11 +78,11 @@ def main() -> None:
                           "set's share of them | set states with the block dropped |",
                           "|---:|---:|---:|---:|---:|---:|"]
     for seed in args.seeds:
-        results[str(seed)] = one_seed(seed)
+        results[str(seed)] = one_seed(seed, args.spec, args.agent, args.episodes)
         for r in results[str(seed)]:
             lines.append(f"| {seed} | {r['option']} | {r['transitions']} | {r['block_dropped']} "
                          f"| {r['set_share']:.3f} | {r['set_block_dropped']} |")
-    report(args.out, args.json, results, {"agent": "point-online dco-online-3-bc, fall",
+    report(args.out, args.json, results, {"agent": f"{args.spec} {args.agent}, fall",
                                           "dropped": f"block z < {DROPPED_BELOW}"},
            "\n".join(lines))
 
