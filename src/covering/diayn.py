@@ -33,7 +33,7 @@ from covering.config import ConfigError, from_dict, to_dict
 from covering.config.diayn import DIAYNConfig
 from covering.io import CheckpointError, atomic_write_json, read_checkpoint, save_tensors
 from covering.learners.replay import Replay
-from covering.learners.sac import LOG_STD_RANGE, DiscreteSAC, GaussianSAC
+from covering.learners.sac import LOG_STD_RANGE, DiscreteSAC, GaussianSAC, categorical_draw
 from covering.nets import (
     ScaledInput,
     adam,
@@ -98,10 +98,7 @@ class SkillPolicy:
         obs = np.asarray(obs, dtype=np.float32).reshape(len(obs), -1)
         out = self._forward(with_skill(obs, np.full(len(obs), self.skill), self.n_skills))
         if self.discrete:
-            probs = np.exp(out - out.max(1, keepdims=True))
-            cumulative = probs.cumsum(1)
-            draws = self.rng.random((len(out), 1)) * cumulative[:, -1:]
-            return np.minimum((draws > cumulative).sum(1), out.shape[1] - 1)
+            return categorical_draw(np.exp(out - out.max(1, keepdims=True)), self.rng)
         mean, log_std = np.split(out, 2, axis=1)
         noise = self.rng.standard_normal(mean.shape)
         unit = np.tanh(mean + np.exp(np.clip(log_std, *LOG_STD_RANGE)) * noise)

@@ -35,6 +35,13 @@ def soft_value(probs: torch.Tensor, log_probs: torch.Tensor, q: torch.Tensor,
     return (probs * (q - alpha * log_probs)).sum(-1)
 
 
+def categorical_draw(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One action per row of unnormalised probabilities (N, A), drawn with `rng`."""
+    cumulative = np.asarray(probs).cumsum(1)
+    draws = rng.random((len(cumulative), 1)) * cumulative[:, -1:]
+    return np.minimum((draws > cumulative).sum(1), cumulative.shape[1] - 1)
+
+
 def tanh_gaussian_log_prob(pre_tanh: torch.Tensor, mean: torch.Tensor,
                            log_std: torch.Tensor) -> torch.Tensor:
     """log pi(a | s) of a = tanh(u), u ~ N(mean, exp(log_std)^2), summed over action
@@ -132,9 +139,7 @@ class DiscreteSAC(SAC):
 
     def sample(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One action per input, drawn from pi(. | s) with `rng`."""
-        cumulative = self.probabilities(obs).cumsum(1)
-        draws = rng.random((len(cumulative), 1)) * cumulative[:, -1:]
-        return np.minimum((draws > cumulative).sum(1), self.n_actions - 1)
+        return categorical_draw(self.probabilities(obs), rng)
 
     def update(self, obs, action, reward, discount, next_obs,
                generator: torch.Generator | None = None) -> dict[str, float]:
