@@ -119,6 +119,12 @@ def test_bundled_specs_expand():
         with_values(EigenRunConfig(), {"obs": "pixels"})
 
 
+def test_a_results_folder_named_like_a_bundled_spec_does_not_hide_it(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "eigen-benchmark").mkdir()  # the usual --out folder of that sweep
+    assert load_sweep("eigen-benchmark").name == "eigen-benchmark"
+
+
 def test_an_axis_of_tables_varies_fields_together():
     sweep = Sweep(name="agents", task="pinball", seeds=(0,), axes={"agent": [
         {"label": "flat", "method": "flat", "options": 0},

@@ -205,7 +205,7 @@ def sweep_from_dict(data: dict, origin: str) -> Sweep:
 def load_sweep(spec: str | Path) -> Sweep:
     """A sweep from a .toml or .py file, or the name of a bundled spec."""
     path = Path(spec)
-    if not path.exists() and str(spec) in bundled_specs():
+    if not path.is_file() and str(spec) in bundled_specs():
         text = (resources.files("covering.experiments") / "specs" / f"{spec}.toml").read_text()
         return sweep_from_dict(_parse_toml(text, str(spec)), f"bundled spec {spec}")
     if not path.is_file():
