@@ -42,6 +42,13 @@ BLOCK_Z = 9          # the block's height in PointFall's observation with the bl
 DROPPED_BELOW = 2.0  # resting on the platform its centre is at 3, dropped at 1
 
 
+def robot_in_chasm(obs: np.ndarray) -> np.ndarray:
+    """Which PointFall observations have the robot over a chasm cell (fallen in, or on the
+    bridge the dropped block makes)."""
+    layout = LAYOUTS["fall"]
+    return np.array([layout.rows[i][j] == "C" for i, j in layout.cell_of(obs[:, :2])], bool)
+
+
 def gap_percentile(values: np.ndarray, k: float) -> float:
     """The percentile (0-100) of the largest gap between consecutive sorted values of f
     within its lowest k%: a set cut there holds the states below the gap."""
@@ -133,8 +140,7 @@ def one_seed(seed: int, k: float, fit: bool = False, episodes: int | None = None
     threshold = percentile_threshold(values, k)
     in_set = values < threshold
     dropped = data.obs[:, BLOCK_Z] < DROPPED_BELOW
-    layout = LAYOUTS["fall"]
-    in_chasm = np.array([layout.rows[i][j] == "C" for i, j in layout.cell_of(data.obs[:, :2])])
+    in_chasm = robot_in_chasm(data.obs)
     episode = np.cumsum(np.r_[True, ~data.continues[:-1]])
     fits = [fit_cut_option(data, f, values, k, seed, config, cut, dropped, tau, n,
                            save and f"{save}/seed{seed}-tau{tau}-updates{n}", success_share,

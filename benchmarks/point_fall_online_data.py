@@ -23,13 +23,13 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from common import report  # noqa: E402
-from point_fall_f import BLOCK_Z, DROPPED_BELOW  # noqa: E402
+from point_fall_f import BLOCK_Z, DROPPED_BELOW, robot_in_chasm  # noqa: E402
 
 torch.set_num_threads(1)
 
 
 def one_seed(seed: int, spec: str = "point-online", agent: str = "dco-online-3-bc",
-             episodes: int = 7) -> list[dict]:
+             episodes: int = 7, save_data: str | None = None) -> list[dict]:
     import covering.point_discovery as point_discovery
     from covering.experiments.point import point_task
     from covering.experiments.registry import RunContext
@@ -45,12 +45,19 @@ def one_seed(seed: int, spec: str = "point-online", agent: str = "dco-online-3-b
 
         def build_and_count(data, options, index):
             found = build(data, options, index)
+            if save_data:
+                os.makedirs(save_data, exist_ok=True)
+                np.savez_compressed(f"{save_data}/seed{seed}-option{index + 1}.npz",
+                                    **{k: v for k, v in data._asdict().items() if v is not None})
             dropped = data.obs[:, BLOCK_Z] < DROPPED_BELOW
+            in_chasm = robot_in_chasm(data.obs)
             in_set = np.asarray(found.option.termination(data.obs), dtype=bool)
             rows.append({"option": index + 1, "transitions": int(len(dropped)),
                          "block_dropped": int(dropped.sum()),
+                         "robot_in_chasm": int(in_chasm.sum()),
                          "set_share": float(in_set.mean()),
-                         "set_block_dropped": int((in_set & dropped).sum())})
+                         "set_block_dropped": int((in_set & dropped).sum()),
+                         "set_robot_in_chasm": int((in_set & in_chasm).sum())})
             return found
 
         return build_and_count
@@ -71,17 +78,22 @@ def main() -> None:
     parser.add_argument("--agent", default="dco-online-3-bc")
     parser.add_argument("--episodes", type=int, default=7,
                         help="episodes to run: enough for the agent's options to appear")
+    parser.add_argument("--save-data", help="a folder to save each option's data in (npz)")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     results, lines = {}, ["| seed | option | agent's transitions | with the block dropped | "
-                          "set's share of them | set states with the block dropped |",
-                          "|---:|---:|---:|---:|---:|---:|"]
+                          "with the robot in the chasm | set's share of them | "
+                          "set states with the block dropped | "
+                          "set states with the robot in the chasm |",
+                          "|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for seed in args.seeds:
-        results[str(seed)] = one_seed(seed, args.spec, args.agent, args.episodes)
+        results[str(seed)] = one_seed(seed, args.spec, args.agent, args.episodes,
+                                     args.save_data)
         for r in results[str(seed)]:
             lines.append(f"| {seed} | {r['option']} | {r['transitions']} | {r['block_dropped']} "
-                         f"| {r['set_share']:.3f} | {r['set_block_dropped']} |")
+                         f"| {r['robot_in_chasm']} | {r['set_share']:.3f} "
+                         f"| {r['set_block_dropped']} | {r['set_robot_in_chasm']} |")
     report(args.out, args.json, results, {"agent": f"{args.spec} {args.agent}, fall",
                                           "dropped": f"block z < {DROPPED_BELOW}"},
            "\n".join(lines))

@@ -25,6 +25,7 @@ from covering.learners.tabular import ObservationIndex, TabularQLearner
 from covering.options import (
     Option,
     build_option,
+    distant_needs_flip,
     farther_needs_flip,
     first_entry_steps,
     goal_reward,
@@ -123,6 +124,24 @@ def test_needs_flip_hand_values(starts, expected):
     assert needs_flip(np.arange(11.0), np.array(starts)) is expected
 
 
+@pytest.mark.parametrize(("starts", "expected"), [
+    ([2.0], True),    # the high end (10) is 8 away, the low end (0) 2: the set goes high
+    ([8.0], False),
+    ([5.0], False),   # a tie keeps the sign
+])
+def test_distant_needs_flip_hand_values(starts, expected):
+    assert distant_needs_flip(np.arange(11.0), np.array(starts), 0.0) is expected
+
+
+def test_distant_orientation_is_not_pulled_into_a_crowded_trap():
+    # 60% of the data sits in a trap at f = 0.5, next to the start (0.1); the far end is -1.7.
+    # The median lies in the trap, so `needs_flip` points the set there; `distant` does not.
+    f_values = np.array([-1.7] * 10 + [0.0] * 30 + [0.5] * 60)
+    starts = np.array([0.1])
+    assert needs_flip(f_values, starts) is True
+    assert distant_needs_flip(f_values, starts, 5.0) is False   # |0.5 - 0.1| < |0.1 + 1.7|
+
+
 # --- build_option with stubs -------------------------------------------------------------------
 
 class StubEigenfunction:
@@ -219,6 +238,21 @@ def test_build_option_keeps_f_when_segment_starts_are_high():
     option, returned = build_option(data, f, 30, RecordingLearner(), orient="away")
     assert returned is f and f.flipped_to is None
     assert option.threshold == pytest.approx(3.0)
+
+
+def test_build_option_distant_keeps_the_set_out_of_a_crowded_trap():
+    # 60% of the states at f = 0.45..0.55 beside the start (0.1), the far end at -2..-1.5.
+    x = np.concatenate([np.linspace(-2.0, -1.5, 10), np.zeros(30), np.linspace(0.45, 0.55, 60)])
+    data = _transitions(x, x, [True] * 99 + [False])
+    starts = np.array([[0.1]])
+    away, away_f = build_option(data, StubEigenfunction(), 5, RecordingLearner(),
+                                orient="away", start_obs=starts)
+    distant, distant_f = build_option(data, StubEigenfunction(), 5, RecordingLearner(),
+                                      orient="distant", start_obs=starts)
+    assert away_f.sign == -1.0 and distant_f.sign == 1.0
+    probe = np.array([[-1.9], [0.55]])
+    np.testing.assert_array_equal(distant.termination(probe), [True, False])
+    np.testing.assert_array_equal(away.termination(probe), [False, True])
 
 
 @pytest.mark.parametrize(("start", "flips"), [(10.0, False), (1.0, True)])

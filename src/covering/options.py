@@ -134,6 +134,20 @@ def needs_flip(f_values: np.ndarray, f_at_starts: np.ndarray) -> bool:
     return float(np.mean(f_at_starts)) < float(np.median(f_values))
 
 
+def distant_needs_flip(f_values: np.ndarray, f_at_starts: np.ndarray, k: float) -> bool:
+    """True when f's high end (its (100 - k)-th percentile) lies farther in f from the start
+    states than its low end (the k-th percentile, where the set f < beta' would be): flip f so
+    that the set is the end f puts farther from the starts.
+
+    f's differences are diffusion distances, so this is "away" measured by f itself. It
+    differs from `needs_flip` when the data crowds one end: an agent's data with a trap it
+    falls into and cannot leave (PointFall's chasm) puts the median inside the trap, and
+    `needs_flip` then points the set into the trap even when the starts lie next to it."""
+    start = float(np.mean(f_at_starts))
+    low, high = np.percentile(f_values, [k, 100.0 - k])
+    return abs(float(high) - start) > abs(start - float(low))
+
+
 def first_entry_steps(in_set: np.ndarray, continues: np.ndarray) -> np.ndarray:
     """Per trajectory segment, the step at which its states first lie in the set; the
     segment's length where they never do."""
@@ -191,10 +205,11 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     the behaviour's start states, the default), "toward" (the opposite) or "none" (the sign
     training gave), or "farthest" (the candidate set the trajectories of `transitions` enter
     later; "away" on a tie), or "farthest-primitive" (the one that the trajectories of
-    `reference`, walks over primitives alone, enter later). `start_obs` are those start states;
-    by default the first state of every trajectory segment of `transitions`. `reward` is what
-    the policy learns from: "pseudo" (the paper's f(s) - f(s')) or "goal" (`goal_reward`);
-    `max_steps` caps one run.
+    `reference`, walks over primitives alone, enter later), or "distant" (the candidate set
+    whose f values lie farther from the starts', `distant_needs_flip`). `start_obs` are those
+    start states; by default the first state of every trajectory segment of `transitions`.
+    `reward` is what the policy learns from: "pseudo" (the paper's f(s) - f(s')) or "goal"
+    (`goal_reward`); `max_steps` caps one run.
     """
     if orient not in WALK_ORIENTATIONS:
         raise ConfigError(f"orient must be one of {', '.join(WALK_ORIENTATIONS)}, got "
@@ -215,6 +230,8 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
         elif orient == "farthest-primitive":
             flip = farther_needs_flip(f_s, transitions.continues, k,
                                       (eigenfunction(reference.obs), reference.continues))
+        elif orient == "distant":
+            flip = distant_needs_flip(f_s, eigenfunction(start_obs), k)
         if flip is None:
             flip = needs_flip(f_s, eigenfunction(start_obs)) == (orient != "toward")
         if flip:

@@ -36,7 +36,8 @@ class OptionConfig:
     orient: str = arg("away", "sign of f: away puts the termination set away from the "
                               "behaviour's start states (f at the starts above the median), "
                               "toward the opposite, none keeps the sign training gave, "
-                              "farthest takes the set the behaviour enters later",
+                              "farthest takes the set the behaviour enters later, distant the "
+                              "end of f farther in f from the starts",
                       choices=ORIENTATIONS)
     gamma: float = arg(0.99, "discount of the option policy's Q-learning")
     alpha: float = arg(0.1, "step size of the option policy's tabular Q-learning")

@@ -32,9 +32,10 @@ class PinballDiscoveryConfig:
     k: float = arg(30.0, "percentile of f below which an option terminates (0-100)")
     orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
                               "none, farthest (the set the behaviour's trajectories enter "
-                              "later: away from the start and from earlier options' sets), or "
+                              "later: away from the start and from earlier options' sets), "
                               "farthest-primitive (the set that walks over primitives alone "
-                              "enter later)",
+                              "enter later), or distant (the end of f farther in f from the "
+                              "start)",
                       choices=WALK_ORIENTATIONS)
     option_learner: str = arg("fitted-q", "how option policies are learned off-policy: "
                                           "fitted-q (fitted Q-iteration, exact ridge least "

@@ -31,7 +31,10 @@ class PointDiscoveryConfig:
     steps: int = arg(2000, "steps per episode")
     k: float = arg(10.0, "percentile of f below which an option terminates (0-100)")
     orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
-                              "none or farthest", choices=ORIENTATIONS)
+                              "none, farthest (the set the behaviour enters later), or "
+                              "distant (the end of f farther in f from the start: away "
+                              "without the median, which an agent's trap can crowd)",
+                      choices=ORIENTATIONS)
     option_reward: str = arg("goal", "reward of the option policies: goal (+1 on entering the "
                                      "termination set, terminal there; targets clipped to "
                                      "[0, 1]) or pseudo (the paper's f(s) - f(s'))",
