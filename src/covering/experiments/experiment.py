@@ -10,8 +10,10 @@ figures, and one summary beside the paper's numbers.
     online                   reduced budget: pinball-online-quick
     online --full            the paper's budget: pinball-online (Figure 3i, and its main
                              comparison over 20 seeds, pinball-online-20) and point-online
-                             (Figures 3j-l; PointMaze over 20 seeds, point-online-20), with
-                             when each option appeared and what online discovery cost
+                             (Figures 3j-l; PointMaze over 20 seeds, point-online-20;
+                             PointFall's late, distant-oriented options over 20 seeds,
+                             point-fall-online-20), with when each option appeared and what
+                             online discovery cost
 
 A sweep whose runs an earlier sweep of the same experiment finished (the same ids: pinball-k's
 k = 30 is pinball-offline's dco-3, a 20-seed spec holds its 5-seed spec's runs) copies them
@@ -54,7 +56,7 @@ EXPERIMENTS = {
     "point-offline": Experiment(quick=("point-offline-quick",), full=("point-offline",)),
     "online": Experiment(quick=("pinball-online-quick",),
                          full=("pinball-online", "pinball-online-20", "point-online",
-                               "point-online-20")),
+                               "point-online-20", "point-fall-online-20")),
 }
 
 
