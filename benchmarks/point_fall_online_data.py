@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import re
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -28,16 +29,37 @@ from point_fall_f import BLOCK_Z, DROPPED_BELOW, robot_in_chasm  # noqa: E402
 torch.set_num_threads(1)
 
 
+def fall_run(spec: str, agent: str, seed: int = 0):
+    """The PointFall run of `agent` in the bundled or given sweep `spec`, for `seed`."""
+    from covering.experiments.spec import expand, load_sweep
+
+    return next(r for r in expand(load_sweep(spec))
+                if r.labels == {"agent": agent, "task": "fall"} and r.seed == seed)
+
+
+def save_option_data(folder: str, seed: int, index: int, data) -> None:
+    """The transitions option `index` of a `seed` run was built from, as npz (`--save-data`)."""
+    os.makedirs(folder, exist_ok=True)
+    np.savez_compressed(f"{folder}/seed{seed}-option{index + 1}.npz",
+                        **{k: v for k, v in data._asdict().items() if v is not None})
+
+
+def load_option_data(path):
+    """(seed, Transitions) from a file `save_option_data` wrote."""
+    from covering.types import Transitions
+
+    with np.load(path) as saved:
+        data = Transitions(**{name: saved[name] for name in saved.files})
+    return int(re.search(r"seed(\d+)-option", os.path.basename(path)).group(1)), data
+
+
 def one_seed(seed: int, spec: str = "point-online", agent: str = "dco-online-3-bc",
              episodes: int = 7, save_data: str | None = None) -> list[dict]:
     import covering.point_discovery as point_discovery
     from covering.experiments.point import point_task
     from covering.experiments.registry import RunContext
-    from covering.experiments.spec import expand, load_sweep
 
-    run = next(r for r in expand(load_sweep(spec))
-               if r.labels == {"agent": agent, "task": "fall"} and r.seed == seed)
-    config = dataclasses.replace(run.config, episodes=episodes)
+    config = dataclasses.replace(fall_run(spec, agent, seed).config, episodes=episodes)
     rows, original = [], point_discovery.point_online_builder
 
     def recording_builder(*args, **kwargs):
@@ -46,9 +68,7 @@ def one_seed(seed: int, spec: str = "point-online", agent: str = "dco-online-3-b
         def build_and_count(data, options, index):
             found = build(data, options, index)
             if save_data:
-                os.makedirs(save_data, exist_ok=True)
-                np.savez_compressed(f"{save_data}/seed{seed}-option{index + 1}.npz",
-                                    **{k: v for k, v in data._asdict().items() if v is not None})
+                save_option_data(save_data, seed, index, data)
             dropped = data.obs[:, BLOCK_Z] < DROPPED_BELOW
             in_chasm = robot_in_chasm(data.obs)
             in_set = np.asarray(found.option.termination(data.obs), dtype=bool)

@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import re
 import time
 from pathlib import Path
 
@@ -29,17 +28,15 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from common import report  # noqa: E402
 from point_fall_f import BLOCK_Z, DROPPED_BELOW  # noqa: E402
+from point_fall_online_data import fall_run, load_option_data  # noqa: E402
 
 torch.set_num_threads(1)
 
 
 def one_fit(path: Path, config, updates: int) -> dict:
     from covering.point_discovery import point_option, point_reach_trials
-    from covering.types import Transitions
 
-    seed = int(re.search(r"seed(\d+)", path.stem).group(1))
-    with np.load(path) as saved:
-        data = Transitions(**{name: saved[name] for name in saved.files})
+    seed, data = load_option_data(path)
     ddpg = dataclasses.replace(config.ddpg, train_steps=updates)
     rng = np.random.default_rng([seed, 17, 0])
     started = time.perf_counter()
@@ -67,10 +64,7 @@ def main() -> None:
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    from covering.experiments.spec import expand, load_sweep
-
-    config = next(r.config for r in expand(load_sweep(args.spec))
-                  if r.labels == {"agent": args.agent, "task": "fall"})
+    config = fall_run(args.spec, args.agent).config
     results, lines = {}, [
         "| data | TD3+BC updates | set: block dropped | 20 runs from the start: reached | "
         "arrived with the block dropped | runs fallen | seconds |",

@@ -23,6 +23,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from common import report  # noqa: E402
 from point_fall_f import BLOCK_Z, DROPPED_BELOW, robot_in_chasm  # noqa: E402
+from point_fall_online_data import fall_run, load_option_data  # noqa: E402
 
 torch.set_num_threads(1)
 
@@ -36,10 +37,8 @@ def one_file(path: Path, eigen, f_inputs: str, k: float) -> dict:
         segment_starts,
     )
     from covering.point_discovery import f_columns
-    from covering.types import Transitions
 
-    with np.load(path) as saved:
-        data = Transitions(**{name: saved[name] for name in saved.files})
+    _, data = load_option_data(path)
     f, _ = train_eigenfunction(data, eigen, seed=1,
                                columns=f_columns(f_inputs, data.obs.shape[1]))
     values = f(data.obs)
@@ -68,10 +67,7 @@ def main() -> None:
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    from covering.experiments.spec import expand, load_sweep
-
-    config = next(r.config for r in expand(load_sweep(args.spec))
-                  if r.labels == {"agent": args.agent, "task": "fall"})
+    config = fall_run(args.spec, args.agent).config
     k = config.discovery.k
     results, lines = {}, [
         "| data | block dropped | fallen | f: dropped, fallen (medians), starts (mean) | "
