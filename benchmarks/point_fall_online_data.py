@@ -45,12 +45,13 @@ def save_option_data(folder: str, seed: int, index: int, data) -> None:
 
 
 def load_option_data(path):
-    """(seed, Transitions) from a file `save_option_data` wrote."""
+    """(seed, option index from 0, Transitions) from a file `save_option_data` wrote."""
     from covering.types import Transitions
 
     with np.load(path) as saved:
         data = Transitions(**{name: saved[name] for name in saved.files})
-    return int(re.search(r"seed(\d+)-option", os.path.basename(path)).group(1)), data
+    seed, option = re.search(r"seed(\d+)-option(\d+)", os.path.basename(path)).groups()
+    return int(seed), int(option) - 1, data
 
 
 def one_seed(seed: int, spec: str = "point-online", agent: str = "dco-online-3-bc",

@@ -1,13 +1,15 @@
-"""Can PointFall's online bridge option be reached with more policy updates? Option 1 rebuilt
-from saved agent data, as the online run builds it, at several TD3+BC update counts.
+"""Can PointFall's online bridge option be reached, with the robot still on the platform? An
+option rebuilt from saved agent data, as the online run builds it, at several TD3+BC update
+counts and percentiles k.
 
-Reads the data an online agent built its option 1 from (`point_fall_online_data.py
---save-data DIR`: the agent's first 20 000 steps, which hold no options and so are the same
-for every late agent of one seed), builds option 1 with the run's own settings and generator
-(`covering.point_discovery.point_option`, generator (seed, 17, 0); `--agent` picks the
-orientation and learner) and `ddpg.train_steps` set to each of `--updates`, and runs it 20
-times from the start: how many arrive, how many of those with the block dropped into the
-chasm (the bridge built), how many fell in.
+Reads the data an online agent built an option from (`point_fall_online_data.py --save-data
+DIR`; option 1's is the agent's first 20 000 steps, which hold no options and so are the same
+for every late agent of one seed), builds that option with the run's own settings and
+generator (`covering.point_discovery.point_option`, generator (seed, 17, option index);
+`--agent` picks the orientation and learner) with `ddpg.train_steps` and `discovery.k` set to
+each of `--updates` and `--k`, and runs it 20 times from the start: how many arrive, how many
+of those with the block dropped into the chasm (the bridge built), how many with the robot
+fallen in, and how many fell in at all.
 
     cd benchmarks && python point_fall_online_fit.py /tmp/falldata/seed1-option1.npz \
         /tmp/falldata/seed2-option1.npz --updates 5000 20000 \
@@ -33,49 +35,53 @@ from point_fall_online_data import fall_run, load_option_data  # noqa: E402
 torch.set_num_threads(1)
 
 
-def one_fit(path: Path, config, updates: int) -> dict:
+def one_fit(path: Path, config, updates: int, k: float) -> dict:
     from covering.point_discovery import point_option, point_reach_trials
 
-    seed, data = load_option_data(path)
+    seed, index, data = load_option_data(path)
     ddpg = dataclasses.replace(config.ddpg, train_steps=updates)
-    rng = np.random.default_rng([seed, 17, 0])
+    discovery = dataclasses.replace(config.discovery, k=k)
+    rng = np.random.default_rng([seed, 17, index])
     started = time.perf_counter()
-    found = point_option(data, config.discovery, config.eigen, ddpg, rng, rng, 0, started)
+    found = point_option(data, discovery, config.eigen, ddpg, rng, rng, index, started)
     seconds = time.perf_counter() - started
     option = found.option
     dropped = data.obs[:, BLOCK_Z] < DROPPED_BELOW
     in_set = np.asarray(option.termination(data.obs), dtype=bool)
-    trials = point_reach_trials("fall", option, np.random.default_rng([seed, 13, 0]),
+    trials = point_reach_trials("fall", option, np.random.default_rng([seed, 13, index]),
                                 observe_block=True)
     bridge = trials.final_obs[:, BLOCK_Z] < DROPPED_BELOW
-    return {"seed": seed, "updates": updates, "seconds": seconds,
+    return {"seed": seed, "option": index + 1, "updates": updates, "k": k, "seconds": seconds,
             "set_dropped_share": float(dropped[in_set].mean()) if in_set.any() else None,
             "reach_rate": float(trials.reached.mean()),
             "arrived_block_dropped": int((trials.reached & bridge).sum()),
+            "arrived_fallen": int((trials.reached & trials.fell).sum()),
             "runs_fell": int(trials.fell.sum())}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("files", nargs="+", type=Path, help="option-1 npz files (--save-data)")
+    parser.add_argument("files", nargs="+", type=Path, help="option npz files (--save-data)")
     parser.add_argument("--spec", default="point-online-ablation")
     parser.add_argument("--agent", default="dco-online-3-bc-late-distant")
     parser.add_argument("--updates", type=int, nargs="+", default=[5000, 20000])
+    parser.add_argument("--k", type=float, nargs="+", help="percentiles (default: the agent's)")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     config = fall_run(args.spec, args.agent).config
     results, lines = {}, [
-        "| data | TD3+BC updates | set: block dropped | 20 runs from the start: reached | "
-        "arrived with the block dropped | runs fallen | seconds |",
-        "|---|---:|---:|---:|---:|---:|---:|"]
+        "| data | TD3+BC updates | k | set: block dropped | 20 runs from the start: reached | "
+        "arrived with the block dropped | arrived fallen in | runs fallen | seconds |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for path in args.files:
         for updates in args.updates:
-            r = results[f"{path.stem}-{updates}"] = one_fit(path, config, updates)
-            share = "-" if r["set_dropped_share"] is None else f"{r['set_dropped_share']:.3f}"
-            lines.append(f"| {path.stem} | {updates} | {share} | {r['reach_rate']:.2f} | "
-                         f"{r['arrived_block_dropped']} | {r['runs_fell']} | "
-                         f"{r['seconds']:.0f} |")
+            for k in args.k or [config.discovery.k]:
+                r = results[f"{path.stem}-{updates}-k{k:g}"] = one_fit(path, config, updates, k)
+                share = "-" if r["set_dropped_share"] is None else f"{r['set_dropped_share']:.3f}"
+                lines.append(f"| {path.stem} | {updates} | {k:g} | {share} | "
+                             f"{r['reach_rate']:.2f} | {r['arrived_block_dropped']} | "
+                             f"{r['arrived_fallen']} | {r['runs_fell']} | {r['seconds']:.0f} |")
     report(args.out, args.json, results, {"spec": args.spec, "agent": args.agent},
            "\n".join(lines))
 

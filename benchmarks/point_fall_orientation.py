@@ -38,7 +38,7 @@ def one_file(path: Path, eigen, f_inputs: str, k: float) -> dict:
     )
     from covering.point_discovery import f_columns
 
-    _, data = load_option_data(path)
+    _, _, data = load_option_data(path)
     f, _ = train_eigenfunction(data, eigen, seed=1,
                                columns=f_columns(f_inputs, data.obs.shape[1]))
     values = f(data.obs)

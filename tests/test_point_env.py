@@ -17,6 +17,7 @@ import covering  # noqa: F401  (registers the ids)
 from covering.envs.point import render
 from covering.envs.point.env import GOAL_REWARD, PointEnv
 from covering.envs.point.layouts import GOAL_RADIUS, LAYOUTS, Layout, LayoutError
+from covering.envs.point.waypoints import follow, toward
 
 IDS = {"maze": "covering/PointMaze-v0", "push": "covering/PointPush-v0",
        "fall": "covering/PointFall-v0"}
@@ -27,30 +28,14 @@ WAYPOINTS = {
 }
 
 
-def toward(obs: np.ndarray, target) -> tuple[np.ndarray, float]:
-    """Turn toward `target`, and move at full speed once facing it."""
-    dx, dy = target[0] - obs[0], target[1] - obs[1]
-    error = (math.atan2(dy, dx) - obs[2] + math.pi) % (2 * math.pi) - math.pi
-    move = 1.0 if abs(error) < 0.3 else 0.0
-    return np.array([move, np.clip(error, -0.25, 0.25)]), math.hypot(dx, dy)
-
-
 def drive(env, waypoints, seed: int, steps: int = 2000):
-    """Follow `waypoints` (the last one is held); returns the step the goal was reached (None
-    if never) and the infos of every step."""
+    """Follow `waypoints` from a reset (the last one is held); returns the step the goal was
+    reached (None if never) and the infos of every step."""
     obs, _ = env.reset(seed=seed)
-    k, infos = 0, []
-    for t in range(steps):
-        action, distance = toward(obs, waypoints[k])
-        if distance < 0.3 and k < len(waypoints) - 1:
-            k += 1
-            action, _ = toward(obs, waypoints[k])
-        obs, reward, terminated, truncated, info = env.step(action)
-        infos.append(info)
-        if terminated:
-            assert reward == GOAL_REWARD and info["goal_reached"]
-            return t + 1, infos
-    return None, infos
+    reached, infos = follow(env, obs, waypoints, steps)
+    if reached is not None:
+        assert infos[-1]["goal_reached"] and infos[-1]["reward"] == GOAL_REWARD
+    return reached, infos
 
 
 # --- layouts by hand -------------------------------------------------------------------------
