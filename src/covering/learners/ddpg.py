@@ -146,6 +146,7 @@ class DDPG:
         self.critic_optimiser.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_optimiser.step()
+        self.critic.requires_grad_(False)   # the actor's step needs no critic weight gradients
         chosen = self.actor(obs)
         q = self.critic(obs, chosen)
         if config.bc_alpha > 0:   # TD3+BC: Q scaled by its mean size, plus the data's action
@@ -156,6 +157,7 @@ class DDPG:
             actor_loss = -q.mean()
         self.actor_optimiser.zero_grad(set_to_none=True)
         actor_loss.backward()
+        self.critic.requires_grad_(True)
         self.actor_optimiser.step()
         for target in self._targets:
             target.track(config.tau)
