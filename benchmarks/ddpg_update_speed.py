@@ -2,7 +2,7 @@
 discovery: milliseconds per update at the point tasks' settings (300x300 nets, batch 100, one
 thread), with the critic's weights frozen during the actor's step (the default) and without
 (the critic's weight gradients computed and thrown away), side by side in one process,
-alternating, and whether the two give the same weights.
+alternating, and whether the two give the same actor and critic weights.
 
     python benchmarks/ddpg_update_speed.py --updates 400 --repeats 6 \
         --out docs/results/ddpg_update_speed.json
@@ -25,6 +25,7 @@ torch.set_num_threads(1)
 
 
 def one_fit(freeze: bool, updates: int, bc_alpha: float) -> tuple[float, torch.Tensor]:
+    """Milliseconds per update, and the actor's and critic's weights after `updates`."""
     from covering.config import DDPGConfig
     from covering.learners.ddpg import DDPG
 
@@ -42,8 +43,9 @@ def one_fit(freeze: bool, updates: int, bc_alpha: float) -> tuple[float, torch.T
     started = time.perf_counter()
     agent.fit_offline(obs, action, reward, obs, reward > 0, generator, steps=updates)
     seconds = time.perf_counter() - started
-    return 1000 * seconds / updates, torch.cat([p.detach().flatten()
-                                                for p in agent.actor.parameters()])
+    weights = [p.detach().flatten() for net in (agent.actor, agent.critic)
+               for p in net.parameters()]
+    return 1000 * seconds / updates, torch.cat(weights)
 
 
 def main() -> None:
@@ -55,8 +57,8 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     ms, weights = {True: [], False: []}, {}
-    for _ in range(args.repeats):
-        for freeze in (False, True):
+    for repeat in range(args.repeats):   # alternating, each variant first in every other pair
+        for freeze in ((False, True) if repeat % 2 == 0 else (True, False)):
             t, weights[freeze] = one_fit(freeze, args.updates, args.bc_alpha)
             ms[freeze].append(t)
     best = {freeze: min(v) for freeze, v in ms.items()}
@@ -68,7 +70,7 @@ def main() -> None:
         "|---|---:|---:|",
         f"| weights trainable (gradients thrown away) | {best[False]:.2f} | 1.00 |",
         f"| weights frozen (default) | {best[True]:.2f} | {best[True] / best[False]:.2f} |",
-        "", f"same actor weights after {args.updates} updates: {same}"])
+        "", f"same actor and critic weights after {args.updates} updates: {same}"])
     report(args.out, args.json, results, {"updates": args.updates, "repeats": args.repeats,
                                           "bc_alpha": args.bc_alpha, "batch": 100,
                                           "hidden": [300, 300]}, table)

@@ -1,5 +1,7 @@
 """Where PointFall's online options leave the robot: per option of finished agent runs, 20 tries
-from the start (5% random actions, as the runs' own reach trials), and at each arrival whether
+from the start (5% random actions: the runs' reach-trial protocol, with a generator of its own,
+(seed, 13, option index), so the counts are not the runs' stored reach rates), and at each
+arrival whether
 the block has dropped into the chasm (the bridge built), whether the robot fell in (the
 observation has no height, so a robot on the bridge and one fallen beside it differ only in
 x, y), and whether a scripted crossing (`test_point_env`'s last waypoints: onto the bridge,
@@ -31,13 +33,14 @@ torch.set_num_threads(1)
 
 CROSSING = [(4.0, 5.6), (4.0, 12.0), (0.0, 12.5)]   # onto the bridge, over it, to the goal
 CROSS_STEPS = 400
+ON_THE_BRIDGE = 0.6   # a robot within this of the first waypoint's y starts from the second
 
 
 def cross(env, obs) -> bool:
     """Drive the crossing's waypoints from `obs` (the ones above the robot); True at the goal."""
     from covering.envs.point.waypoints import follow
 
-    first = 0 if obs[1] < CROSSING[0][1] - 0.6 else 1
+    first = 0 if obs[1] < CROSSING[0][1] - ON_THE_BRIDGE else 1
     reached, _ = follow(env, obs, CROSSING[first:], CROSS_STEPS)
     return reached is not None
 
@@ -48,10 +51,11 @@ def one_option(option, rng: np.random.Generator, tries: int, epsilon: float = 0.
     env = PointEnv("fall", observe_block=True)
     counts = {"arrived": 0, "bridge": 0, "fell": 0, "bridge_on_platform": 0, "goal_after": 0}
     limit = int(option.max_steps or 1000)
-    for _ in range(tries):
+    for _try in range(tries):
         obs, _ = env.reset(seed=int(rng.integers(2**31)))
-        info, arrived = {"fell": False}, bool(option.termination(obs[None])[0])
-        for _ in range(limit):
+        info = {"fell": False, "goal_reached": False}
+        arrived = bool(option.termination(obs[None])[0])
+        for _step in range(limit):
             if arrived:
                 break
             action = option.policy(obs[None])[0]
@@ -68,7 +72,8 @@ def one_option(option, rng: np.random.Generator, tries: int, epsilon: float = 0.
         counts["bridge"] += int(bridge)
         counts["fell"] += int(info["fell"])
         counts["bridge_on_platform"] += int(bridge and not info["fell"])
-        counts["goal_after"] += int(not info["fell"] and cross(env, obs))
+        at_goal = bool(info["goal_reached"])   # the episode is over: nothing to cross
+        counts["goal_after"] += int(at_goal or (not info["fell"] and cross(env, obs)))
     return counts
 
 

@@ -8,16 +8,20 @@ import math
 
 import numpy as np
 
+from covering.envs.point.env import ACTION_HIGH
+
 REACHED = 0.3   # a waypoint counts as passed within this distance
+FACING = 0.3    # move only once the heading is this close (rad) to the waypoint's bearing
 
 
 def toward(obs: np.ndarray, target) -> tuple[np.ndarray, float]:
     """The action that turns toward `target` (x, y), moving at full speed once facing it (within
-    0.3 rad), and the distance to it."""
+    `FACING`), and the distance to it."""
     dx, dy = target[0] - obs[0], target[1] - obs[1]
     error = (math.atan2(dy, dx) - obs[2] + math.pi) % (2 * math.pi) - math.pi
-    move = 1.0 if abs(error) < 0.3 else 0.0
-    return np.array([move, np.clip(error, -0.25, 0.25)]), math.hypot(dx, dy)
+    move = 1.0 if abs(error) < FACING else 0.0
+    turn = ACTION_HIGH[1]
+    return np.array([move, np.clip(error, -turn, turn)]), math.hypot(dx, dy)
 
 
 def follow(env, obs: np.ndarray, waypoints, steps: int) -> tuple[int | None, list[dict]]:
