@@ -41,6 +41,17 @@ def drive(env, waypoints, seed: int, steps: int = 2000):
 # --- layouts by hand -------------------------------------------------------------------------
 
 
+def test_the_waypoint_controller_by_hand():
+    obs = np.zeros(7)                                   # at the origin, facing +x
+    action, distance = toward(obs, (3, 4))              # 0.927 rad to the left: turn only
+    assert distance == pytest.approx(5) and action[0] == 0 and action[1] == pytest.approx(0.25)
+    action, _ = toward(obs, (2, 0.2))                   # 0.0997 rad: within 0.3, so move
+    assert action[0] == 1 and action[1] == pytest.approx(math.atan2(0.2, 2))
+    obs[2] = math.pi - 0.1                              # facing -x: the bearing wraps round
+    action, _ = toward(obs, (-1, -0.1))                 # 0.1 + 0.0997 rad to the left
+    assert action[0] == 1 and action[1] == pytest.approx(0.1 + math.atan2(0.1, 1), abs=1e-9)
+
+
 def test_cell_centres_put_the_start_at_the_origin():
     maze = LAYOUTS["maze"]
     assert maze.start_cell == (1, 1) and maze.centre(1, 1) == (0.0, 0.0)
