@@ -12,8 +12,8 @@ figures, and one summary beside the paper's numbers.
                              comparison over 20 seeds, pinball-online-20) and point-online
                              (Figures 3j-l; PointMaze over 20 seeds, point-online-20;
                              PointFall's late, distant-oriented options with 20 000 policy
-                             updates over 20 seeds, point-fall-online-20), with when each
-                             option appeared and what online discovery cost
+                             updates, 3 or 2 of them, over 20 seeds, point-fall-online-20),
+                             with when each option appeared and what online discovery cost
 
 A sweep whose runs an earlier sweep of the same experiment finished (the same ids: pinball-k's
 k = 30 is pinball-offline's dco-3, a 20-seed spec holds its 5-seed spec's runs) copies them
