@@ -1,8 +1,7 @@
 """Where PointFall's online options leave the robot: per option of finished agent runs, 20 tries
-from the start (5% random actions: the runs' reach-trial protocol, with a generator of its own,
-(seed, 13, option index), so the counts are not the runs' stored reach rates), and at each
-arrival whether
-the block has dropped into the chasm (the bridge built), whether the robot fell in (the
+from the start (`point_reach_trials`, 5% random actions, with a generator of its own, (seed, 13,
+option index), so the counts are not the runs' stored reach rates), and at each arrival
+whether the block has dropped into the chasm (the bridge built), whether the robot fell in (the
 observation has no height, so a robot on the bridge and one fallen beside it differ only in
 x, y), and whether a scripted crossing (`test_point_env`'s last waypoints: onto the bridge,
 over it, to the goal) then reaches the goal within 400 steps. An option that arrives with the
@@ -45,36 +44,24 @@ def cross(env, obs) -> bool:
     return reached is not None
 
 
-def one_option(option, rng: np.random.Generator, tries: int, epsilon: float = 0.05) -> dict:
-    from covering.envs.point.env import ACTION_HIGH, ACTION_LOW, PointEnv
+def one_option(option, rng: np.random.Generator, tries: int) -> dict:
+    """The counts of one option's `tries` reach trials (`point_reach_trials`, 5% random
+    actions), each arrival followed by the scripted crossing."""
+    from covering.point_discovery import point_reach_trials
 
-    env = PointEnv("fall", observe_block=True)
-    counts = {"arrived": 0, "bridge": 0, "fell": 0, "bridge_on_platform": 0, "goal_after": 0}
-    limit = int(option.max_steps or 1000)
-    for _try in range(tries):
-        obs, _ = env.reset(seed=int(rng.integers(2**31)))
-        info = {"fell": False, "goal_reached": False}
-        arrived = bool(option.termination(obs[None])[0])
-        for _step in range(limit):
-            if arrived:
-                break
-            action = option.policy(obs[None])[0]
-            if rng.random() < epsilon:
-                action = rng.uniform(ACTION_LOW, ACTION_HIGH)
-            obs, _, terminated, _, info = env.step(np.clip(action, ACTION_LOW, ACTION_HIGH))
-            arrived = bool(option.termination(obs[None])[0])
-            if terminated:
-                break
-        if not arrived:
-            continue
-        bridge = bool(obs[BLOCK_Z] < DROPPED_BELOW)
-        counts["arrived"] += 1
-        counts["bridge"] += int(bridge)
-        counts["fell"] += int(info["fell"])
-        counts["bridge_on_platform"] += int(bridge and not info["fell"])
-        at_goal = bool(info["goal_reached"])   # the episode is over: nothing to cross
-        counts["goal_after"] += int(at_goal or (not info["fell"] and cross(env, obs)))
-    return counts
+    def then_cross(env, obs, info) -> bool:
+        if info["goal_reached"]:   # the episode is over: nothing to cross
+            return True
+        return not info["fell"] and cross(env, obs)
+
+    trials = point_reach_trials("fall", option, rng, tries=tries, observe_block=True,
+                                on_arrival=then_cross)
+    arrived = trials.reached
+    bridge = arrived & (trials.final_obs[:, BLOCK_Z] < DROPPED_BELOW)
+    fell = arrived & trials.fell
+    return {"arrived": int(arrived.sum()), "bridge": int(bridge.sum()), "fell": int(fell.sum()),
+            "bridge_on_platform": int((bridge & ~fell).sum()),
+            "goal_after": sum(bool(a) for a in trials.after if a is not None)}
 
 
 def one_run(run: Path, tries: int) -> dict | None:

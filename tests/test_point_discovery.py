@@ -108,7 +108,18 @@ def test_reach_trials_of_an_option_that_drives_east():
     assert trials.final_obs.shape == (5, 7) and not trials.fell.any()
     capped = point_reach_trials("maze", option, np.random.default_rng(0), tries=5, epsilon=0.0,
                                 max_steps=2)
-    assert not capped.reached.any() and (capped.steps == 2).all()
+    assert not capped.reached.any() and (capped.steps == 2).all() and capped.after is None
+
+    def go_on(env, obs, info):   # called at the arrival, with the env still running
+        next_obs, *_ = env.step(np.array([1.0, 0.0]))
+        return obs[0], next_obs[0]
+    followed = point_reach_trials("maze", option, np.random.default_rng(0), tries=5,
+                                  epsilon=0.0, on_arrival=go_on)
+    np.testing.assert_array_equal([x for x, _ in followed.after], trials.final_obs[:, 0])
+    assert all(after > x for x, after in followed.after)
+    never = point_reach_trials("maze", option, np.random.default_rng(0), tries=5, epsilon=0.0,
+                               max_steps=2, on_arrival=go_on)
+    assert never.after == [None] * 5
 
 
 def test_reach_trials_record_a_fall_into_the_chasm():

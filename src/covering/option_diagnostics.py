@@ -27,6 +27,7 @@ class ReachTrials(NamedTuple):
     positions: np.ndarray    # (tries, max_steps + 1, 2): (x, y), NaN after the run ended
     final_obs: np.ndarray | None = None   # (tries, obs_dim): where each run ended (point tasks)
     fell: np.ndarray | None = None        # (tries,) bool: the run ended in PointFall's chasm
+    after: list | None = None             # (tries,): `on_arrival`'s result, None if no arrival
 
 
 def reach_trials(config: PinballConfig, option: Option, rng: np.random.Generator, *,

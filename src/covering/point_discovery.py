@@ -118,12 +118,14 @@ def cell_means(values: np.ndarray, squares: np.ndarray, n_squares: int) -> tuple
 
 def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: int = 20,
                        epsilon: float = 0.05, max_steps: int | None = None,
-                       observe_block: bool = False):
+                       observe_block: bool = False, on_arrival=None):
     """Run `option` `tries` times from the task's start (a random heading each time), each
     step a uniformly random action with probability `epsilon`, until its termination set, the
     goal or `max_steps` (default: the option's cap, else 1000). Returns
     `option_diagnostics.ReachTrials`: reached, steps, (x, y) positions with NaN padding, the
-    observation each run ended in and whether it ended in the chasm."""
+    observation each run ended in and whether it ended in the chasm. `on_arrival(env, obs,
+    info)`, where given, is called in each run that arrives, with the env as it arrived (it may
+    go on stepping it), and its results are `after`."""
     from covering.option_diagnostics import ReachTrials
 
     if tries < 1 or not 0 <= epsilon <= 1:
@@ -135,8 +137,10 @@ def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: in
     steps = np.zeros(tries, dtype=np.int64)
     positions = np.full((tries, limit + 1, 2), np.nan)
     final_obs, fell = [], np.zeros(tries, dtype=bool)
+    after = [None] * tries
     for i in range(tries):
         obs, _ = env.reset(seed=int(rng.integers(2**31)))
+        info = {"fell": False, "goal_reached": False}
         positions[i, 0] = obs[:2]
         reached[i] = bool(option.termination(obs[None])[0])
         while not reached[i] and steps[i] < limit:
@@ -151,7 +155,10 @@ def point_reach_trials(task: str, option, rng: np.random.Generator, *, tries: in
             if terminated:
                 break
         final_obs.append(obs)
-    return ReachTrials(reached, steps, positions, np.array(final_obs), fell)
+        if on_arrival is not None and reached[i]:
+            after[i] = on_arrival(env, obs, info)
+    return ReachTrials(reached, steps, positions, np.array(final_obs), fell,
+                       after if on_arrival is not None else None)
 
 
 def walk_positions(data: Transitions, steps: int) -> np.ndarray:

@@ -149,7 +149,7 @@ class DDPG:
         self.critic.requires_grad_(False)   # the actor's step needs no critic weight gradients
         chosen = self.actor(obs)
         q = self.critic(obs, chosen)
-        self.critic.requires_grad_(True)    # the graph is recorded: nothing left to go wrong
+        self.critic.requires_grad_(True)    # the graph is recorded; unfrozen before any raise
         if config.bc_alpha > 0:   # TD3+BC: Q scaled by its mean size, plus the data's action
             half = self.actor.action_half
             actor_loss = (-config.bc_alpha / q.abs().mean().detach().clamp_min(1e-6) * q.mean()
