@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import os
 import time
 from pathlib import Path
@@ -29,21 +30,33 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from common import report  # noqa: E402
-from point_fall_f import BLOCK_Z, DROPPED_BELOW  # noqa: E402
+from point_fall_f import BLOCK_Z, DROPPED_BELOW, robot_in_chasm  # noqa: E402
 from point_fall_online_data import fall_run, load_option_data  # noqa: E402
+
+from covering.envs.point.layouts import LAYOUTS  # noqa: E402
 
 torch.set_num_threads(1)
 
 
-def one_fit(path: Path, config, updates: int, k: float) -> dict:
+def robot_fallen(obs: np.ndarray) -> np.ndarray:
+    """Which PointFall observations have the robot fallen into the chasm: over a chasm cell
+    and not on the bridge (the dropped block's cell), what a trap detector should find."""
+    half = LAYOUTS["fall"].cell_size / 2
+    on_block = np.all(np.abs(obs[:, :2] - obs[:, 7:9]) < half, axis=1)
+    return robot_in_chasm(obs) & ~(on_block & (obs[:, BLOCK_Z] < DROPPED_BELOW))
+
+
+def one_fit(path: Path, config, updates: int, k: float, traps: str = "kept") -> dict:
     from covering.point_discovery import point_option, point_reach_trials
 
     seed, index, data = load_option_data(path)
+    trapped = robot_fallen(data.next_obs) if traps == "oracle" else None
     ddpg = dataclasses.replace(config.ddpg, train_steps=updates)
     discovery = dataclasses.replace(config.discovery, k=k)
     rng = np.random.default_rng([seed, 17, index])
     started = time.perf_counter()
-    found = point_option(data, discovery, config.eigen, ddpg, rng, rng, index, started)
+    found = point_option(data, discovery, config.eigen, ddpg, rng, rng, index, started,
+                         trapped=trapped)
     seconds = time.perf_counter() - started
     option = found.option
     dropped = data.obs[:, BLOCK_Z] < DROPPED_BELOW
@@ -51,7 +64,8 @@ def one_fit(path: Path, config, updates: int, k: float) -> dict:
     trials = point_reach_trials("fall", option, np.random.default_rng([seed, 13, index]),
                                 observe_block=True)
     bridge = trials.final_obs[:, BLOCK_Z] < DROPPED_BELOW
-    return {"seed": seed, "option": index + 1, "updates": updates, "k": k, "seconds": seconds,
+    return {"seed": seed, "option": index + 1, "updates": updates, "k": k, "traps": traps,
+            "seconds": seconds,
             "set_dropped_share": float(dropped[in_set].mean()) if in_set.any() else None,
             "reach_rate": float(trials.reached.mean()),
             "arrived_block_dropped": int((trials.reached & bridge).sum()),
@@ -66,22 +80,27 @@ def main() -> None:
     parser.add_argument("--agent", default="dco-online-3-bc-late-distant")
     parser.add_argument("--updates", type=int, nargs="+", default=[5000, 20000])
     parser.add_argument("--k", type=float, nargs="+", help="percentiles (default: the agent's)")
+    parser.add_argument("--traps", nargs="+", default=["kept"], choices=["kept", "oracle"],
+                        help="kept: the run's option; oracle: the robot's falls marked as "
+                             "traps (build_option's trapped=)")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     config = fall_run(args.spec, args.agent).config
     results, lines = {}, [
-        "| data | TD3+BC updates | k | set: block dropped | 20 runs from the start: reached | "
-        "arrived with the block dropped | arrived fallen in | runs fallen | seconds |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        "| data | traps | TD3+BC updates | k | set: block dropped | "
+        "20 runs from the start: reached | arrived with the block dropped | "
+        "arrived fallen in | runs fallen | seconds |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for path in args.files:
-        for updates in args.updates:
-            for k in args.k or [config.discovery.k]:
-                r = results[f"{path.stem}-{updates}-k{k:g}"] = one_fit(path, config, updates, k)
-                share = "-" if r["set_dropped_share"] is None else f"{r['set_dropped_share']:.3f}"
-                lines.append(f"| {path.stem} | {updates} | {k:g} | {share} | "
-                             f"{r['reach_rate']:.2f} | {r['arrived_block_dropped']} | "
-                             f"{r['arrived_fallen']} | {r['runs_fell']} | {r['seconds']:.0f} |")
+        for traps, updates, k in itertools.product(args.traps, args.updates,
+                                               args.k or [config.discovery.k]):
+            key = f"{path.stem}-{updates}-k{k:g}" + ("" if traps == "kept" else f"-{traps}")
+            r = results[key] = one_fit(path, config, updates, k, traps)
+            share = "-" if r["set_dropped_share"] is None else f"{r['set_dropped_share']:.3f}"
+            lines.append(f"| {path.stem} | {traps} | {updates} | {k:g} | {share} | "
+                         f"{r['reach_rate']:.2f} | {r['arrived_block_dropped']} | "
+                         f"{r['arrived_fallen']} | {r['runs_fell']} | {r['seconds']:.0f} |")
     report(args.out, args.json, results, {"spec": args.spec, "agent": args.agent},
            "\n".join(lines))
 

@@ -33,6 +33,7 @@ from covering.options import (
     percentile_threshold,
     pseudo_reward,
     segment_starts,
+    trapped_states,
 )
 from covering.sampling import random_walk_cells, sample_grid_transitions
 from covering.types import Transitions
@@ -560,3 +561,37 @@ def test_capped_cuts_runs_at_the_shorter_cap():
     assert capped(option, 100).stops(np.zeros((1, 2)), 100)[0]
     with pytest.raises(ConfigError, match="at least 1 step"):
         capped(option, 0)
+
+
+# --- traps (build_option's trapped=) -----------------------------------------------------------
+
+def test_trapped_states_shift_the_next_state_mask_within_segments():
+    trapped_next = np.array([1, 0, 1, 1, 0], dtype=bool)
+    continues = np.array([1, 1, 0, 1, 0], dtype=bool)
+    np.testing.assert_array_equal(trapped_states(trapped_next, continues), [0, 1, 0, 0, 1])
+
+
+def test_build_option_leaves_trap_states_out_of_the_threshold_and_the_goal_reward():
+    # Rows 1 and 3 end in a trap, so the states of rows 2 and 4 (f = 2, 4) lie in it: beta' is
+    # the 30th percentile of the other nine, 0 1 3 5 6 7 8 9 10: 3 + 0.4 * (5 - 3) = 3.8.
+    data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
+    trapped = np.zeros(11, dtype=bool)
+    trapped[[1, 3]] = True
+    learner = RecordingLearner()
+    option, _ = build_option(data, StubEigenfunction(), 30, learner, orient="none",
+                             reward="goal", trapped=trapped)
+    assert option.threshold == pytest.approx(3.8)
+    (call,) = learner.calls
+    # next f below 3.8: rows 0 (2), 1 (0), 3 (1), 6 (3) and 10 (-5); rows 1 and 3 earn nothing
+    np.testing.assert_array_equal(call["terminal"], [1, 1, 0, 1, 0, 0, 1, 0, 0, 0, 1])
+    np.testing.assert_array_equal(call["reward"], [1, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1])
+
+
+def test_build_option_refuses_a_bad_trap_mask():
+    data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
+    with pytest.raises(ConfigError, match="trapped must mark each of the 11 transitions"):
+        build_option(data, StubEigenfunction(), 30, RecordingLearner(), orient="none",
+                     reward="goal", trapped=np.zeros(10, dtype=bool))
+    with pytest.raises(ConfigError, match="reward='goal'"):
+        build_option(data, StubEigenfunction(), 30, RecordingLearner(), orient="none",
+                     trapped=np.zeros(11, dtype=bool))

@@ -182,6 +182,14 @@ def farther_needs_flip(f_values: np.ndarray, continues: np.ndarray, k: float,
     return None if kept == flipped else bool(flipped > kept)
 
 
+def trapped_states(trapped_next: np.ndarray, continues: np.ndarray) -> np.ndarray:
+    """Which rows' states (obs) lie in a trap, from which rows' next states do: obs[i] is
+    next_obs[i - 1] where row i - 1 continues; a segment's first state is never trapped."""
+    trapped = np.zeros(trapped_next.shape[0], dtype=bool)
+    trapped[1:] = trapped_next[:-1] & continues[:-1]
+    return trapped
+
+
 def goal_reward(terminal: np.ndarray) -> np.ndarray:
     """+1 on the transition that enters the termination set, 0 elsewhere: with the option
     ending there, Q(s, a) = gamma^(steps to the set), so the greedy policy takes the shortest
@@ -197,7 +205,8 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
                  start_obs: np.ndarray | None = None,
                  rng: np.random.Generator | None = None, reward: str = "pseudo",
                  max_steps: int | None = None,
-                 reference: Transitions | None = None) -> tuple[Option, object]:
+                 reference: Transitions | None = None,
+                 trapped: np.ndarray | None = None) -> tuple[Option, object]:
     """Algorithm 1, lines 3-7. Returns the option and the (possibly flipped) eigenfunction.
 
     `eigenfunction` maps observations to f values and has `flipped()` (see
@@ -209,7 +218,10 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     whose f values lie farther from the starts', `distant_needs_flip`). `start_obs` are those
     start states; by default the first state of every trajectory segment of `transitions`.
     `reward` is what the policy learns from: "pseudo" (the paper's f(s) - f(s')) or "goal"
-    (`goal_reward`); `max_steps` caps one run.
+    (`goal_reward`); `max_steps` caps one run. `trapped` (N,) bool marks the transitions whose
+    next state lies in a trap, a region the behaviour never leaves once in it
+    (`covering.traps`): beta' is then the k-th percentile over the states outside traps, and
+    an entry into the set that lands in a trap earns the policy nothing ("goal" reward only).
     """
     if orient not in WALK_ORIENTATIONS:
         raise ConfigError(f"orient must be one of {', '.join(WALK_ORIENTATIONS)}, got "
@@ -219,6 +231,14 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     if orient == "farthest-primitive" and reference is None:
         raise ConfigError("orient farthest-primitive times the candidate sets on reference "
                           "walks: pass reference= (trajectories over primitives alone)")
+    if trapped is not None:
+        trapped = np.asarray(trapped, dtype=bool)
+        if trapped.shape != (transitions.size,):
+            raise ConfigError(f"trapped must mark each of the {transitions.size} transitions, "
+                              f"got shape {trapped.shape}")
+        if reward != "goal":
+            raise ConfigError("traps change the goal reward only: use reward='goal' with "
+                              "trapped=")
     rng = rng if rng is not None else np.random.default_rng(0)
     f_s = eigenfunction(transitions.obs)
     if orient != "none":
@@ -238,7 +258,9 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
             eigenfunction = eigenfunction.flipped()
             f_s = -f_s
     f_next = eigenfunction(transitions.next_obs)
-    threshold = percentile_threshold(f_s, k)
+    outside_traps = slice(None) if trapped is None else ~trapped_states(trapped,
+                                                                        transitions.continues)
+    threshold = percentile_threshold(f_s[outside_traps], k)
     # On discrete states the k-th percentile can equal the smallest value of f (when that state
     # holds more than k% of the samples), and then f(s) < beta' holds nowhere: the option could
     # never terminate. Fall back to f(s) <= beta' there, and say so.
@@ -247,7 +269,10 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
         warnings.warn(f"no sampled state has f below its {k}th percentile (ties at the minimum); "
                       "the termination set is f <= beta' instead", stacklevel=2)
     terminal = f_next <= threshold if inclusive else f_next < threshold
-    rewards = pseudo_reward(f_s, f_next) if reward == "pseudo" else goal_reward(terminal)
+    if reward == "pseudo":
+        rewards = pseudo_reward(f_s, f_next)
+    else:
+        rewards = goal_reward(terminal if trapped is None else terminal & ~trapped)
     policy = policy_learner.fit(transitions, rewards, terminal, rng)
     return threshold_option(eigenfunction, threshold, policy, k=k, inclusive=inclusive,
                             max_steps=max_steps), eigenfunction

@@ -253,22 +253,32 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
 
 
 def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Generator,
-                 policy_rng: np.random.Generator, index: int, started: float, *, log=None):
+                 policy_rng: np.random.Generator, index: int, started: float, *, log=None,
+                 trapped: np.ndarray | None = None):
     """Learn f on `data` (its seed from `f_rng`) and build option `index` from them with a
-    DDPG policy (Algorithm 1), offline and online alike; `started` is when its work began."""
+    DDPG policy (Algorithm 1), offline and online alike; `started` is when its work began.
+    `trapped` marks the transitions that end in a trap (`build_option`); by default
+    `covering.traps.find_traps` finds them where `discovery.traps` is "excluded"."""
     from covering.eigenfunction import train_eigenfunction
     from covering.options import DiscoveredOption, build_option, segment_starts
 
-    f, stats = train_eigenfunction(data, eigen, seed=int(f_rng.integers(2**31)),
-                                   columns=f_columns(discovery.f_inputs, data.obs.shape[1]))
+    columns = f_columns(discovery.f_inputs, data.obs.shape[1])
+    f, stats = train_eigenfunction(data, eigen, seed=int(f_rng.integers(2**31)), columns=columns)
+    if trapped is None and discovery.traps == "excluded":
+        from covering.traps import find_traps
+
+        trapped = find_traps(data, clusters=discovery.trap_clusters, dwell=discovery.trap_dwell,
+                             columns=columns,
+                             rng=np.random.default_rng(policy_rng.integers(2**31)))
     option, f = build_option(data, f, discovery.k, option_learner(data, discovery, ddpg),
                              orient=discovery.orient, start_obs=data.obs[segment_starts(data)],
                              rng=policy_rng, reward=discovery.option_reward,
-                             max_steps=discovery.max_option_steps or None)
+                             max_steps=discovery.max_option_steps or None, trapped=trapped)
     seconds = time.perf_counter() - started
     if log is not None:
         log(f"option {index + 1}: {data.size} transitions, f in {stats['seconds']:.0f} s, "
-            f"threshold {option.threshold:.4f}, policy {option.policy.info}, {seconds:.0f} s")
+            f"threshold {option.threshold:.4f}, policy {option.policy.info}, {seconds:.0f} s"
+            + ("" if trapped is None else f", {int(trapped.sum())} transitions into traps"))
     return DiscoveredOption(option, f, data.size, seconds)
 
 

@@ -19,6 +19,7 @@ from covering.config.learners import DDPGConfig, DQNConfig, EigenConfig
 from covering.config.online import OnlineConfig
 
 POINT_F_INPUTS = ("without-time", "observation", "position")
+TRAP_HANDLING = ("kept", "excluded")
 
 
 @dataclass(frozen=True)
@@ -52,9 +53,24 @@ class PointDiscoveryConfig:
                                             "observation, the observation without its time "
                                             "feature, or the position (x, y) alone",
                              choices=POINT_F_INPUTS)
+    traps: str = arg("kept", "kept: the termination set may lie in a trap; excluded: find the "
+                             "data's traps (covering.traps: regions the behaviour never leaves, "
+                             "like PointFall's chasm) and draw beta' and the goal reward from "
+                             "the states outside them", choices=TRAP_HANDLING)
+    trap_clusters: int = arg(100, "k-means clusters of the observation the trap finder's graph "
+                                  "is built over (traps excluded)")
+    trap_dwell: int = arg(100, "steps the behaviour must stay, median over entries, in a closed "
+                               "region for it to count as a trap (traps excluded)")
 
     def __post_init__(self):
         require_choice("f_inputs", self.f_inputs, POINT_F_INPUTS)
+        require_choice("traps", self.traps, TRAP_HANDLING)
+        require(self.traps == "kept" or self.option_reward == "goal",
+                f"traps excluded changes the goal reward only: set option_reward goal, got "
+                f"{self.option_reward}")
+        require(self.trap_clusters >= 2 and self.trap_dwell >= 1,
+                f"trap_clusters must be at least 2 and trap_dwell at least 1, got "
+                f"{self.trap_clusters} and {self.trap_dwell}")
         require_choice("policy_inputs", self.policy_inputs, POINT_F_INPUTS)
         require(self.episodes > 0 and self.steps > 0,
                  f"episodes and steps must be positive, got {self.episodes} and {self.steps}")
