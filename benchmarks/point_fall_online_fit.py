@@ -9,7 +9,10 @@ generator (`covering.point_discovery.point_option`, generator (seed, 17, option 
 `--agent` picks the orientation and learner) with `ddpg.train_steps` and `discovery.k` set to
 each of `--updates` and `--k`, and runs it 20 times from the start: how many arrive, how many
 of those with the block dropped into the chasm (the bridge built), how many with the robot
-fallen in, and how many fell in at all.
+fallen in, and how many fell in at all. `--traps` also builds it with the chasm kept out of its
+termination set: `oracle` marks the robot's falls from the simulator's geometry, `excluded`
+uses what `covering.traps.find_traps` finds (discovery.traps = "excluded") and scores it
+against the oracle.
 
     cd benchmarks && python point_fall_online_fit.py /tmp/falldata/seed1-option1.npz \
         /tmp/falldata/seed2-option1.npz --updates 5000 20000 \
@@ -50,9 +53,12 @@ def one_fit(path: Path, config, updates: int, k: float, traps: str = "kept") -> 
     from covering.point_discovery import point_option, point_reach_trials
 
     seed, index, data = load_option_data(path)
-    trapped = robot_fallen(data.next_obs) if traps == "oracle" else None
+    fallen = robot_fallen(data.next_obs)
     ddpg = dataclasses.replace(config.ddpg, train_steps=updates)
     discovery = dataclasses.replace(config.discovery, k=k)
+    trapped, detected = (fallen, {}) if traps == "oracle" else (None, {})
+    if traps == "excluded":
+        trapped, detected = detected_traps(data, discovery, seed, index, fallen)
     rng = np.random.default_rng([seed, 17, index])
     started = time.perf_counter()
     found = point_option(data, discovery, config.eigen, ddpg, rng, rng, index, started,
@@ -70,7 +76,26 @@ def one_fit(path: Path, config, updates: int, k: float, traps: str = "kept") -> 
             "reach_rate": float(trials.reached.mean()),
             "arrived_block_dropped": int((trials.reached & bridge).sum()),
             "arrived_fallen": int((trials.reached & trials.fell).sum()),
-            "runs_fell": int(trials.fell.sum())}
+            "runs_fell": int(trials.fell.sum()), **detected}
+
+
+def detected_traps(data, discovery, seed: int, index: int,
+                   fallen: np.ndarray) -> tuple[np.ndarray, dict]:
+    """The transitions `covering.traps.find_traps` marks as ending in a trap, with the
+    settings of `discovery.traps = "excluded"` and a generator of its own, (seed, 19, option
+    index), and how well they match `robot_fallen`: (mask, precision and recall). The option
+    is then built from this mask, so the score is the mask's it used."""
+    from covering.point_discovery import f_columns
+    from covering.traps import find_traps
+
+    found = find_traps(data, clusters=discovery.trap_clusters, dwell=discovery.trap_dwell,
+                       tolerance=discovery.trap_tolerance,
+                       columns=f_columns(discovery.trap_inputs, data.obs.shape[1]),
+                       rng=np.random.default_rng([seed, 19, index]))
+    hits = int((found & fallen).sum())
+    return found, {"fallen_share": float(fallen.mean()), "detected_share": float(found.mean()),
+                   "detector_precision": hits / max(int(found.sum()), 1),
+                   "detector_recall": hits / max(int(fallen.sum()), 1)}
 
 
 def main() -> None:
@@ -80,9 +105,12 @@ def main() -> None:
     parser.add_argument("--agent", default="dco-online-3-bc-late-distant")
     parser.add_argument("--updates", type=int, nargs="+", default=[5000, 20000])
     parser.add_argument("--k", type=float, nargs="+", help="percentiles (default: the agent's)")
-    parser.add_argument("--traps", nargs="+", default=["kept"], choices=["kept", "oracle"],
+    parser.add_argument("--traps", nargs="+", default=["kept"],
+                        choices=["kept", "oracle", "excluded"],
                         help="kept: the run's option; oracle: the robot's falls marked as "
-                             "traps (build_option's trapped=)")
+                             "traps (build_option's trapped=); excluded: the traps "
+                             "covering.traps finds (discovery.traps), scored against the "
+                             "oracle")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
@@ -90,17 +118,20 @@ def main() -> None:
     results, lines = {}, [
         "| data | traps | TD3+BC updates | k | set: block dropped | "
         "20 runs from the start: reached | arrived with the block dropped | "
-        "arrived fallen in | runs fallen | seconds |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        "arrived fallen in | runs fallen | detector precision, recall | seconds |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|"]
     for path in args.files:
         for traps, updates, k in itertools.product(args.traps, args.updates,
                                                args.k or [config.discovery.k]):
             key = f"{path.stem}-{updates}-k{k:g}" + ("" if traps == "kept" else f"-{traps}")
             r = results[key] = one_fit(path, config, updates, k, traps)
             share = "-" if r["set_dropped_share"] is None else f"{r['set_dropped_share']:.3f}"
+            detector = (f"{r['detector_precision']:.2f}, {r['detector_recall']:.2f}"
+                        if "detector_recall" in r else "-")
             lines.append(f"| {path.stem} | {traps} | {updates} | {k:g} | {share} | "
                          f"{r['reach_rate']:.2f} | {r['arrived_block_dropped']} | "
-                         f"{r['arrived_fallen']} | {r['runs_fell']} | {r['seconds']:.0f} |")
+                         f"{r['arrived_fallen']} | {r['runs_fell']} | {detector} | "
+                         f"{r['seconds']:.0f} |")
     report(args.out, args.json, results, {"spec": args.spec, "agent": args.agent},
            "\n".join(lines))
 

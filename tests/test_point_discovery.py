@@ -188,6 +188,7 @@ def test_f_columns_leave_out_time_by_default():
     assert f_columns("without-time", 7) == (0, 1, 2, 3, 4, 5)
     assert f_columns("without-time", 10) == (0, 1, 2, 3, 4, 5, 7, 8, 9)
     assert f_columns("observation", 10) is None and f_columns("position", 7) == (0, 1)
+    assert f_columns("positions", 10) == (0, 1, 7, 8, 9) and f_columns("positions", 7) == (0, 1)
 
 
 def test_corridor_distance_and_walks_by_hand():

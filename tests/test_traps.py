@@ -1,54 +1,97 @@
 """Tests for covering.traps (regions the behaviour never leaves) and for build_option's
-`trapped=`: hand-computed graphs, two blobs of points whose trap is known, and the threshold
-and goal reward with traps left out of them."""
+`trapped=`: hand-computed trajectories, two blobs of points whose trap is known, and the
+threshold and goal reward with traps left out of them."""
 
 import numpy as np
 import pytest
 
 from covering.config import ConfigError
 from covering.config.point import PointDiscoveryConfig
-from covering.traps import closed_classes, find_traps, steps_to_segment_end, trap_mask
+from covering.traps import (
+    find_traps,
+    follows_matrix,
+    segment_ids,
+    steps_to_segment_end,
+    trap_mask,
+)
 from covering.types import Transitions
 
-# Two segments over tabular states 0 (the start), 1, 2 (absorbing) and 3 (where the second
-# segment ends, like a goal): 0 -> 1 -> 0 -> 1 -> 2 -> 2 -> 2 | 0 -> 1 -> 3.
-NODE = np.array([0, 1, 0, 1, 2, 2, 0, 1])
-NEXT_NODE = np.array([1, 0, 1, 2, 2, 2, 1, 3])
-CONTINUES = np.array([1, 1, 1, 1, 1, 0, 1, 0], dtype=bool)
+
+def _segments(*walks):
+    """(node, next_node, continues) for walks over tabular states, each a list of states."""
+    node = np.concatenate([walk[:-1] for walk in walks])
+    next_node = np.concatenate([walk[1:] for walk in walks])
+    continues = np.concatenate([np.r_[np.ones(len(walk) - 2, bool), False] for walk in walks])
+    return node, next_node, continues
 
 
-def test_steps_to_segment_end_counts_the_rows_that_follow():
-    np.testing.assert_array_equal(steps_to_segment_end(CONTINUES), [5, 4, 3, 2, 1, 0, 1, 0])
+# States 0 (the start), 1 (a platform), 2 and 3 (a pit): the first walk falls in at its
+# fourth transition and wanders in the pit to its end; the second never leaves the platform.
+FALL = _segments([0, 1, 0, 1, 2, 3, 2, 3], [0, 1, 0, 1, 0])
 
 
-def test_closed_classes_of_a_hand_graph():
-    component, closed = closed_classes(NODE, NEXT_NODE, 4)
-    assert component[0] == component[1]
-    assert len({component[0], component[2], component[3]}) == 3
-    assert not closed[component[0]]           # {0, 1} has edges to 2 and 3
-    assert closed[component[2]] and closed[component[3]]
+def test_segment_ids_and_steps_to_segment_end():
+    node, next_node, continues = FALL
+    np.testing.assert_array_equal(segment_ids(continues), [0] * 7 + [1] * 4)
+    np.testing.assert_array_equal(steps_to_segment_end(continues),
+                                  [6, 5, 4, 3, 2, 1, 0, 3, 2, 1, 0])
 
 
-def test_trap_mask_needs_the_behaviour_to_stay():
-    # {2} is entered at row 3 with 2 steps left in the segment; {3} at row 7 with none, so it
-    # is the segment's end and not a trap whatever the dwell.
-    np.testing.assert_array_equal(trap_mask(NODE, NEXT_NODE, CONTINUES, 4, dwell=2),
-                                  [0, 0, 0, 1, 1, 1, 0, 0])
-    assert not trap_mask(NODE, NEXT_NODE, CONTINUES, 4, dwell=3).any()
+def test_follows_matrix_of_hand_walks():
+    node, next_node, continues = FALL
+    follows = follows_matrix(next_node, segment_ids(continues), 4)
+    # next states in the first walk: 1 0 1 2 3 2 3; 2 is first visited after 1's last visit
+    np.testing.assert_array_equal(follows, [[0, 1, 1, 1],
+                                            [1, 0, 1, 1],
+                                            [0, 0, 0, 1],
+                                            [0, 0, 1, 0]])
 
 
-def test_a_closed_class_holding_a_start_is_no_trap():
-    # The second segment starts in 2: the behaviour was put there, it did not fall in.
-    node, next_node = np.array([0, 1, 2]), np.array([1, 2, 2])
-    continues = np.array([1, 0, 0], dtype=bool)
-    assert not trap_mask(node, next_node, continues, 3, dwell=1).any()
+def test_trap_mask_marks_the_pit_and_needs_the_behaviour_to_stay():
+    # 2 is entered at rows 3 and 5, with 3 and 1 steps left (median 2); 3 at rows 4 and 6,
+    # with 2 and 0 (median 1)
+    np.testing.assert_array_equal(trap_mask(*FALL, 4, dwell=1), [0, 0, 0, 1, 1, 1, 1] + [0] * 4)
+    np.testing.assert_array_equal(trap_mask(*FALL, 4, dwell=2), [0, 0, 0, 1, 0, 1, 0] + [0] * 4)
+    assert not trap_mask(*FALL, 4, dwell=3).any()
+
+
+def test_an_edge_state_shared_by_pit_and_platform_does_not_hide_the_pit():
+    # 2 is the chasm's edge, seen both from the platform and from the pit 3 (the observation
+    # cannot tell them apart): in the transition graph every state reaches the start, yet no
+    # walk returns from 3 to the platform
+    walks = _segments([0, 1, 2, 1, 2, 3, 2, 3, 2, 3], [0, 1, 2, 1, 0, 1, 2, 1, 0])
+    np.testing.assert_array_equal(np.flatnonzero(trap_mask(*walks, 4, dwell=1)), [4, 6, 8])
+
+
+def test_a_region_left_for_good_is_no_trap_while_a_way_on_is_seen():
+    # the block drops at 0 -> 4: the platform with the block dropped (4, 5) is never left for
+    # the platform before, but walks from it go on into the pit 6; the pit is the trap
+    walks = _segments([0, 1, 4, 5, 4, 5, 6, 6, 6], [0, 4, 5, 4, 5, 4], [0, 1, 0, 1])
+    trapped = trap_mask(*walks, 7, dwell=1)
+    np.testing.assert_array_equal(np.flatnonzero(trapped), [5, 6, 7])
+    # with tolerance 0.5, 4 and 5 (each with followers 6 and the other, half of which come
+    # back) count as closed too: the whole platform after the drop, both walks
+    np.testing.assert_array_equal(np.flatnonzero(trap_mask(*walks, 7, dwell=1, tolerance=0.5)),
+                                  list(range(1, 8)) + list(range(8, 13)))
+
+
+def test_a_region_holding_a_start_is_no_trap():
+    # the second walk starts in the pit: the behaviour was put there, it did not fall in
+    walks = _segments([0, 1, 2, 3, 2, 3], [2, 3, 2])
+    assert not trap_mask(*walks, 4, dwell=1).any()
+
+
+def test_a_reversible_walk_has_no_trap():
+    walks = _segments([0, 1, 2, 3, 2, 1, 0, 1, 2, 3, 3, 3])
+    assert not trap_mask(*walks, 4, dwell=1).any()
 
 
 def test_find_traps_on_tabular_states():
-    data = Transitions(obs=np.zeros((8, 1)), action=np.zeros(8, dtype=np.int64),
-                       next_obs=np.zeros((8, 1)), continues=CONTINUES, state=NODE,
-                       next_state=NEXT_NODE)
-    np.testing.assert_array_equal(find_traps(data, dwell=2), [0, 0, 0, 1, 1, 1, 0, 0])
+    node, next_node, continues = FALL
+    data = Transitions(obs=np.zeros((11, 1)), action=np.zeros(11, dtype=np.int64),
+                       next_obs=np.zeros((11, 1)), continues=continues, state=node,
+                       next_state=next_node)
+    np.testing.assert_array_equal(find_traps(data, dwell=2), [0, 0, 0, 1, 0, 1, 0] + [0] * 4)
 
 
 def _two_blobs(seed=0, segments=40, length=100):
@@ -74,22 +117,27 @@ def test_find_traps_finds_the_blob_the_walks_never_leave():
     np.testing.assert_array_equal(trapped, data.next_obs[:, 0] > 2.5)
     np.testing.assert_array_equal(
         trapped, find_traps(data, clusters=12, dwell=20, rng=np.random.default_rng(3)))
-    # the walks that jump enter the blob at row 33 of 100, with 66 steps left: a dwell of 67
-    # finds no trap
-    assert find_traps(data, clusters=12, dwell=66, rng=np.random.default_rng(3)).any()
-    assert not find_traps(data, clusters=12, dwell=67, rng=np.random.default_rng(3)).any()
+    # the walks that jump stay 66 steps in the blob, so a visit there has 0-66 steps left,
+    # about 33 on each cluster's median: a dwell of 40 finds no trap
+    assert find_traps(data, clusters=12, dwell=30, rng=np.random.default_rng(3)).any()
+    assert not find_traps(data, clusters=12, dwell=40, rng=np.random.default_rng(3)).any()
 
 
 def test_find_traps_refuses_bad_settings():
     data = _two_blobs(segments=2)
+    rng = np.random.default_rng(0)
     with pytest.raises(ConfigError, match="clusters must be at least 2"):
-        find_traps(data, clusters=1)
+        find_traps(data, clusters=1, rng=rng)
     with pytest.raises(ConfigError, match="dwell must be at least 1"):
-        find_traps(data, dwell=0)
+        find_traps(data, dwell=0, rng=rng)
+    with pytest.raises(ConfigError, match="tolerance must lie in"):
+        find_traps(data, tolerance=1.0, rng=rng)
+    with pytest.raises(ConfigError, match="pass rng="):
+        find_traps(data)
     empty = Transitions(np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros((0, 2)),
                         np.zeros(0, dtype=bool))
     with pytest.raises(ConfigError, match="no transitions"):
-        find_traps(empty)
+        find_traps(empty, rng=rng)
     with pytest.raises(ConfigError, match="traps must be one of kept, excluded"):
         PointDiscoveryConfig(traps="sometimes")
     with pytest.raises(ConfigError, match="option_reward goal"):

@@ -211,6 +211,8 @@ def f_columns(f_inputs: str, obs_dim: int) -> tuple[int, ...] | None:
         return None
     if f_inputs == "position":
         return (0, 1)
+    if f_inputs == "positions":   # the robot's x, y and the block's x, y, z after the time
+        return (0, 1, *range(TIME_COLUMN + 1, obs_dim))
     return tuple(c for c in range(obs_dim) if c != TIME_COLUMN)
 
 
@@ -268,7 +270,8 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
         from covering.traps import find_traps
 
         trapped = find_traps(data, clusters=discovery.trap_clusters, dwell=discovery.trap_dwell,
-                             columns=columns,
+                             tolerance=discovery.trap_tolerance,
+                             columns=f_columns(discovery.trap_inputs, data.obs.shape[1]),
                              rng=np.random.default_rng(policy_rng.integers(2**31)))
     option, f = build_option(data, f, discovery.k, option_learner(data, discovery, ddpg),
                              orient=discovery.orient, start_obs=data.obs[segment_starts(data)],

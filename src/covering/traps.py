@@ -7,13 +7,23 @@ such regions from the transitions alone, with no knowledge of the task:
 
 1. States become nodes: the tabular state where the data has one, otherwise one of `clusters`
    k-means clusters of the standardised observations (obs and next_obs together).
-2. Each transition is an edge from its state's node to its next state's node. The strongly
-   connected components of that graph are the classes of nodes that reach one another.
-3. A trap is a closed class (no transition leaves it) that holds no segment's start state and
-   that the behaviour, once it enters, stays in for at least `dwell` steps (the median over
-   its entries, to the end of the segment). The dwell rule keeps out what only looks closed
-   because the data ends there: a goal that ends the episode, or a corner a walk reached just
-   before its time ran out.
+2. Node b *follows* node a when some trajectory segment visits b after its first visit of a:
+   what the behaviour was seen to reach from a, read off whole trajectories rather than single
+   transitions.
+3. A node is in a trap when (a) nearly everything that follows it also comes back to it (at
+   most a share `tolerance` of its followers does not): it lies in a region with no way out;
+   (b) no segment's start state follows it, nor is it one: the region is not where the
+   behaviour began; and (c) the behaviour stays at least `dwell` steps after visiting it (the
+   median over its visits, to the end of the segment): this keeps out what only looks closed
+   because the data ends there, like a goal that ends the episode.
+
+Reading reachability off whole trajectories, not off the graph of single transitions, is what
+makes this hold up when the observation does not separate trap and non-trap states cleanly. In
+PointFall the observation has no height, so a cluster at the chasm's edge holds robots on the
+platform and robots fallen in: in the transition graph that cluster joins the chasm to the
+platform, and no region is closed; along trajectories, nothing that follows a fallen robot is
+ever on the platform. A region the behaviour leaves for good, like the platform once the block
+has dropped into the chasm, is no trap by (a) as long as the data shows a way on from it.
 
 `build_option(..., trapped=)` then draws the termination set from the states outside traps.
 """
@@ -24,8 +34,6 @@ import warnings
 
 import numpy as np
 from scipy.cluster.vq import kmeans2
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from covering.config import ConfigError
 from covering.types import Transitions
@@ -34,42 +42,64 @@ from covering.types import Transitions
 def steps_to_segment_end(continues: np.ndarray) -> np.ndarray:
     """(N,) int: how many transitions follow row i in its trajectory segment (0 on a
     segment's last row)."""
-    remaining = np.zeros(continues.shape[0], dtype=np.int64)
-    for i in range(continues.shape[0] - 2, -1, -1):
-        remaining[i] = remaining[i + 1] + 1 if continues[i] else 0
-    return remaining
+    segment = segment_ids(continues)
+    last_row = np.flatnonzero(np.r_[~continues[:-1], True])
+    return last_row[segment] - np.arange(continues.shape[0])
 
 
-def closed_classes(source: np.ndarray, target: np.ndarray,
-                   n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
-    """The strongly connected components of the graph with edges source[i] -> target[i]:
-    (component of each node (n_nodes,), whether each component is closed, i.e. no edge leaves
-    it)."""
-    graph = coo_matrix((np.ones(source.shape[0]), (source, target)), shape=(n_nodes, n_nodes))
-    n_components, component = connected_components(graph.tocsr(), directed=True,
-                                                   connection="strong")
-    leaves = component[source] != component[target]
-    closed = np.ones(n_components, dtype=bool)
-    closed[component[source[leaves]]] = False
-    return component, closed
+def segment_ids(continues: np.ndarray) -> np.ndarray:
+    """(N,) int: which trajectory segment each row belongs to, from 0."""
+    starts = np.ones(continues.shape[0], dtype=np.int64)
+    starts[1:] = ~continues[:-1]
+    return np.cumsum(starts) - 1
+
+
+def follows_matrix(node: np.ndarray, segment: np.ndarray, n_nodes: int) -> np.ndarray:
+    """(n_nodes, n_nodes) bool: [a, b] is whether some segment visits node b after its first
+    visit of node a (rows in time order; `node` is the node visited at each row)."""
+    n_segments = int(segment.max()) + 1 if segment.size else 0
+    time = np.arange(node.shape[0], dtype=np.float64)
+    first = np.full((n_segments, n_nodes), np.inf)
+    last = np.full((n_segments, n_nodes), -np.inf)
+    np.minimum.at(first, (segment, node), time)
+    np.maximum.at(last, (segment, node), time)
+    follows = np.zeros((n_nodes, n_nodes), dtype=bool)
+    chunk = max(1, 2**24 // max(n_nodes * n_nodes, 1))     # bounds the (chunk, n, n) block
+    for begin in range(0, n_segments, chunk):
+        block = slice(begin, begin + chunk)
+        follows |= (last[block, None, :] > first[block, :, None]).any(axis=0)
+    np.fill_diagonal(follows, False)
+    return follows
+
+
+def trap_nodes(follows: np.ndarray, start_nodes: np.ndarray, dwell_after: np.ndarray,
+               dwell: int, tolerance: float) -> np.ndarray:
+    """(n_nodes,) bool: the nodes in a trap by the module's rules (a)-(c), from `follows`
+    (`follows_matrix`), which nodes segments start in, and each node's median steps to its
+    segment's end."""
+    followers = follows.sum(axis=1)
+    returning = (follows & follows.T).sum(axis=1)
+    closed = returning >= (1 - tolerance) * followers        # no followers: closed
+    reaches_start = (follows & start_nodes[None, :]).any(axis=1) | start_nodes
+    return closed & ~reaches_start & (dwell_after >= dwell)
 
 
 def trap_mask(node: np.ndarray, next_node: np.ndarray, continues: np.ndarray, n_nodes: int,
-              dwell: int) -> np.ndarray:
-    """(N,) bool: which transitions' next nodes lie in a trap (see the module's rules), from
-    each transition's node and next node and the segments' ends (`continues`)."""
-    component, closed = closed_classes(node, next_node, n_nodes)
-    starts = np.ones(continues.shape[0], dtype=bool)
-    starts[1:] = ~continues[:-1]
-    candidate = closed.copy()
-    candidate[component[node[starts]]] = False
-    comp_of, comp_next = component[node], component[next_node]
-    entries = np.flatnonzero(candidate[comp_next] & (comp_of != comp_next))
-    stays = steps_to_segment_end(continues)[entries]
-    trap = np.zeros_like(closed)
-    for c in np.unique(comp_next[entries]):
-        trap[c] = np.median(stays[comp_next[entries] == c]) >= dwell
-    return trap[comp_next]
+              dwell: int, tolerance: float = 0.2) -> np.ndarray:
+    """(N,) bool: which transitions' next nodes lie in a trap (the module's rules), from each
+    transition's node and next node and the segments' ends (`continues`)."""
+    segment = segment_ids(continues)
+    start_nodes = np.zeros(n_nodes, dtype=bool)
+    start_nodes[node[np.r_[True, ~continues[:-1]]]] = True
+    remaining = steps_to_segment_end(continues)
+    dwell_after = np.zeros(n_nodes)
+    order = np.argsort(next_node, kind="stable")
+    visited, first_row = np.unique(next_node[order], return_index=True)
+    for n, rows in zip(visited, np.split(order, first_row[1:]), strict=True):
+        dwell_after[n] = np.median(remaining[rows])
+    trap = trap_nodes(follows_matrix(next_node, segment, n_nodes), start_nodes, dwell_after,
+                      dwell, tolerance)
+    return trap[next_node]
 
 
 def cluster_states(obs: np.ndarray, next_obs: np.ndarray, clusters: int,
@@ -85,8 +115,8 @@ def cluster_states(obs: np.ndarray, next_obs: np.ndarray, clusters: int,
     return label[: obs.shape[0]], label[obs.shape[0]:]
 
 
-def find_traps(data: Transitions, *, clusters: int = 100, dwell: int = 100,
-               columns: tuple[int, ...] | None = None,
+def find_traps(data: Transitions, *, clusters: int = 200, dwell: int = 100,
+               tolerance: float = 0.2, columns: tuple[int, ...] | None = None,
                rng: np.random.Generator | None = None) -> np.ndarray:
     """(N,) bool: which transitions of `data` end in a trap (module docstring). States are
     the data's tabular states where it has them, else k-means clusters of the observation
@@ -95,6 +125,8 @@ def find_traps(data: Transitions, *, clusters: int = 100, dwell: int = 100,
         raise ConfigError(f"trap clusters must be at least 2, got {clusters}")
     if dwell < 1:
         raise ConfigError(f"trap dwell must be at least 1 step, got {dwell}")
+    if not 0 <= tolerance < 1:
+        raise ConfigError(f"trap tolerance must lie in [0, 1), got {tolerance}")
     if data.size == 0:
         raise ConfigError("no transitions to find traps in: sample some first")
     if data.state is not None and data.next_state is not None:
@@ -104,7 +136,9 @@ def find_traps(data: Transitions, *, clusters: int = 100, dwell: int = 100,
         obs, next_obs = data.obs, data.next_obs
         if columns is not None:
             obs, next_obs = obs[:, list(columns)], next_obs[:, list(columns)]
-        rng = rng if rng is not None else np.random.default_rng(0)
-        node, next_node = cluster_states(obs, next_obs, min(clusters, data.size), rng)
+        if rng is None:
+            raise ConfigError("find_traps clusters observations at random: pass rng=")
         n_nodes = min(clusters, data.size)
-    return trap_mask(node, next_node, np.asarray(data.continues, dtype=bool), n_nodes, dwell)
+        node, next_node = cluster_states(obs, next_obs, n_nodes, rng)
+    return trap_mask(node, next_node, np.asarray(data.continues, dtype=bool), n_nodes, dwell,
+                     tolerance)

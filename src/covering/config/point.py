@@ -18,7 +18,7 @@ from covering.config.fields import (
 from covering.config.learners import DDPGConfig, DQNConfig, EigenConfig
 from covering.config.online import OnlineConfig
 
-POINT_F_INPUTS = ("without-time", "observation", "position")
+POINT_F_INPUTS = ("without-time", "observation", "position", "positions")
 TRAP_HANDLING = ("kept", "excluded")
 
 
@@ -45,7 +45,8 @@ class PointDiscoveryConfig:
                                         "time feature (the default: from a fixed start, time "
                                         "is what a random walk changes most slowly, and a set "
                                         "of late states cannot be reached), the whole "
-                                        "observation, or the position (x, y) alone",
+                                        "observation, the position (x, y) alone, or "
+                                        "positions (x, y and the block's x, y, z)",
                         choices=POINT_F_INPUTS)
     action_repeat: int = arg(1, "steps the random behaviour holds each primitive action (1: "
                                 "a new one every step, Algorithm 1's uniform random walk)")
@@ -57,10 +58,19 @@ class PointDiscoveryConfig:
                              "data's traps (covering.traps: regions the behaviour never leaves, "
                              "like PointFall's chasm) and draw beta' and the goal reward from "
                              "the states outside them", choices=TRAP_HANDLING)
-    trap_clusters: int = arg(100, "k-means clusters of the observation the trap finder's graph "
-                                  "is built over (traps excluded)")
-    trap_dwell: int = arg(100, "steps the behaviour must stay, median over entries, in a closed "
-                               "region for it to count as a trap (traps excluded)")
+    trap_inputs: str = arg("positions", "what the trap finder clusters states over (traps "
+                                        "excluded): positions (the robot's x, y and the "
+                                        "block's x, y, z where observed: where things are, "
+                                        "not how fast they move), or as f_inputs",
+                           choices=POINT_F_INPUTS)
+    trap_clusters: int = arg(200, "k-means clusters the trap finder's states are (traps "
+                                  "excluded)")
+    trap_tolerance: float = arg(0.2, "share of a state's followers that may fail to come back "
+                                     "to it with the state still counted as in a trap (traps "
+                                     "excluded)")
+    trap_dwell: int = arg(100, "steps the behaviour must go on for after visiting a state, "
+                               "median over its visits, for the state to count as in a trap "
+                               "(traps excluded)")
 
     def __post_init__(self):
         require_choice("f_inputs", self.f_inputs, POINT_F_INPUTS)
@@ -68,9 +78,12 @@ class PointDiscoveryConfig:
         require(self.traps == "kept" or self.option_reward == "goal",
                 f"traps excluded changes the goal reward only: set option_reward goal, got "
                 f"{self.option_reward}")
-        require(self.trap_clusters >= 2 and self.trap_dwell >= 1,
-                f"trap_clusters must be at least 2 and trap_dwell at least 1, got "
-                f"{self.trap_clusters} and {self.trap_dwell}")
+        require_choice("trap_inputs", self.trap_inputs, POINT_F_INPUTS)
+        require(self.trap_clusters >= 2 and self.trap_dwell >= 1
+                and 0 <= self.trap_tolerance < 1,
+                f"trap_clusters must be at least 2, trap_dwell at least 1 and trap_tolerance in "
+                f"[0, 1), got {self.trap_clusters}, {self.trap_dwell} and "
+                f"{self.trap_tolerance}")
         require_choice("policy_inputs", self.policy_inputs, POINT_F_INPUTS)
         require(self.episodes > 0 and self.steps > 0,
                  f"episodes and steps must be positive, got {self.episodes} and {self.steps}")
