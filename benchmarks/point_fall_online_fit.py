@@ -49,12 +49,16 @@ def robot_fallen(obs: np.ndarray) -> np.ndarray:
     return robot_in_chasm(obs) & ~(on_block & (obs[:, BLOCK_Z] < DROPPED_BELOW))
 
 
-def one_fit(path: Path, config, updates: int, k: float, traps: str = "kept") -> dict:
+def one_fit(path: Path, config, updates: int, k: float, traps: str = "kept",
+            hidden: int | None = None) -> dict:
     from covering.point_discovery import point_option, point_reach_trials
 
     seed, index, data = load_option_data(path)
     fallen = robot_fallen(data.next_obs)
     ddpg = dataclasses.replace(config.ddpg, train_steps=updates)
+    if hidden is not None:
+        ddpg = dataclasses.replace(ddpg, actor_hidden=(hidden, hidden),
+                                   critic_hidden=(hidden, hidden))
     discovery = dataclasses.replace(config.discovery, k=k)
     trapped, detected = (fallen, {}) if traps == "oracle" else (None, {})
     if traps == "excluded":
@@ -71,6 +75,7 @@ def one_fit(path: Path, config, updates: int, k: float, traps: str = "kept") -> 
                                 observe_block=True)
     bridge = trials.final_obs[:, BLOCK_Z] < DROPPED_BELOW
     return {"seed": seed, "option": index + 1, "updates": updates, "k": k, "traps": traps,
+            "hidden": list(ddpg.actor_hidden),
             "seconds": seconds,
             "set_dropped_share": float(dropped[in_set].mean()) if in_set.any() else None,
             "reach_rate": float(trials.reached.mean()),
@@ -111,24 +116,29 @@ def main() -> None:
                              "traps (build_option's trapped=); excluded: the traps "
                              "covering.traps finds (discovery.traps), scored against the "
                              "oracle")
+    parser.add_argument("--hidden", type=int, nargs="+",
+                        help="widths of the option policy's two hidden layers, actor and critic "
+                             "alike (default: the agent's, 300)")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     config = fall_run(args.spec, args.agent).config
     results, lines = {}, [
-        "| data | traps | TD3+BC updates | k | set: block dropped | "
+        "| data | traps | hidden | TD3+BC updates | k | set: block dropped | "
         "20 runs from the start: reached | arrived with the block dropped | "
         "arrived fallen in | runs fallen | detector precision, recall | seconds |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|"]
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|"]
     for path in args.files:
-        for traps, updates, k in itertools.product(args.traps, args.updates,
-                                               args.k or [config.discovery.k]):
-            key = f"{path.stem}-{updates}-k{k:g}" + ("" if traps == "kept" else f"-{traps}")
-            r = results[key] = one_fit(path, config, updates, k, traps)
+        for traps, hidden, updates, k in itertools.product(
+                args.traps, args.hidden or [None], args.updates, args.k or [config.discovery.k]):
+            key = (f"{path.stem}-{updates}-k{k:g}" + ("" if traps == "kept" else f"-{traps}")
+                   + ("" if hidden is None else f"-h{hidden}"))
+            r = results[key] = one_fit(path, config, updates, k, traps, hidden)
             share = "-" if r["set_dropped_share"] is None else f"{r['set_dropped_share']:.3f}"
             detector = (f"{r['detector_precision']:.2f}, {r['detector_recall']:.2f}"
                         if "detector_recall" in r else "-")
-            lines.append(f"| {path.stem} | {traps} | {updates} | {k:g} | {share} | "
+            lines.append(f"| {path.stem} | {traps} | {r['hidden'][0]} | {updates} | {k:g} | "
+                         f"{share} | "
                          f"{r['reach_rate']:.2f} | {r['arrived_block_dropped']} | "
                          f"{r['arrived_fallen']} | {r['runs_fell']} | {detector} | "
                          f"{r['seconds']:.0f} |")
