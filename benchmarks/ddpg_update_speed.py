@@ -2,10 +2,14 @@
 discovery: milliseconds per update at the point tasks' settings (300x300 nets, batch 100, one
 thread), with the critic's weights frozen during the actor's step (the default) and without
 (the critic's weight gradients computed and thrown away), side by side in one process,
-alternating, and whether the two give the same actor and critic weights.
+alternating, and whether the two give the same actor and critic weights. With `--hidden`, it
+times the default update at each of those layer widths instead (actor and critic alike), side
+by side in the same way.
 
     python benchmarks/ddpg_update_speed.py --updates 400 --repeats 6 \
         --out docs/results/ddpg_update_speed.json
+    python benchmarks/ddpg_update_speed.py --updates 400 --repeats 6 --hidden 300 128 64 \
+        --out docs/results/ddpg_update_speed_widths.json
 """
 
 from __future__ import annotations
@@ -24,7 +28,8 @@ from common import report  # noqa: E402
 torch.set_num_threads(1)
 
 
-def one_fit(freeze: bool, updates: int, bc_alpha: float) -> tuple[float, torch.Tensor]:
+def one_fit(freeze: bool, updates: int, bc_alpha: float,
+            hidden: int = 300) -> tuple[float, torch.Tensor]:
     """Milliseconds per update, and the actor's and critic's weights after `updates`."""
     from covering.config import DDPGConfig
     from covering.learners.ddpg import DDPG
@@ -36,7 +41,9 @@ def one_fit(freeze: bool, updates: int, bc_alpha: float) -> tuple[float, torch.T
     reward = (rng.random(n) < 0.01).astype(np.float32)
     generator = torch.Generator().manual_seed(0)
     agent = DDPG(-10 * np.ones(dim), 10 * np.ones(dim), np.array([-1.0, -0.25]),
-                 np.array([1.0, 0.25]), dataclasses.replace(DDPGConfig(), bc_alpha=bc_alpha),
+                 np.array([1.0, 0.25]),
+                 dataclasses.replace(DDPGConfig(), bc_alpha=bc_alpha, actor_hidden=(hidden, hidden),
+                                     critic_hidden=(hidden, hidden)),
                  generator=generator)
     if not freeze:   # the update's requires_grad_ calls become no-ops
         agent.critic.requires_grad_ = lambda requires_grad=True: agent.critic
@@ -53,9 +60,13 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=400)
     parser.add_argument("--repeats", type=int, default=4)
     parser.add_argument("--bc-alpha", type=float, default=2.5, help="0 for plain DDPG")
+    parser.add_argument("--hidden", type=int, nargs="+",
+                        help="time the default update at these layer widths instead")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
+    if args.hidden:
+        return compare_widths(args)
     ms, weights = {True: [], False: []}, {}
     for repeat in range(args.repeats):   # alternating, each variant first in every other pair
         for freeze in ((False, True) if repeat % 2 == 0 else (True, False)):
@@ -74,6 +85,23 @@ def main() -> None:
     report(args.out, args.json, results, {"updates": args.updates, "repeats": args.repeats,
                                           "bc_alpha": args.bc_alpha, "batch": 100,
                                           "hidden": [300, 300]}, table)
+
+
+def compare_widths(args) -> None:
+    """Milliseconds per default update at each of `args.hidden`, alternating the order."""
+    ms = {width: [] for width in args.hidden}
+    for repeat in range(args.repeats):
+        for width in (args.hidden if repeat % 2 == 0 else args.hidden[::-1]):
+            ms[width].append(one_fit(True, args.updates, args.bc_alpha, width)[0])
+    best = {width: min(v) for width, v in ms.items()}
+    first = args.hidden[0]
+    table = "\n".join(["| hidden widths | ms per update (best of repeats) | ratio |",
+                       "|---|---:|---:|"]
+                      + [f"| {w} x {w} | {best[w]:.2f} | {best[w] / best[first]:.2f} |"
+                         for w in args.hidden])
+    report(args.out, args.json, {str(w): ms[w] for w in args.hidden},
+           {"updates": args.updates, "repeats": args.repeats, "bc_alpha": args.bc_alpha,
+            "batch": 100}, table)
 
 
 if __name__ == "__main__":
