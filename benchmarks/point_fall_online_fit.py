@@ -90,13 +90,9 @@ def detected_traps(data, discovery, seed: int, index: int,
     settings of `discovery.traps = "excluded"` and a generator of its own, (seed, 19, option
     index), and how well they match `robot_fallen`: (mask, precision and recall). The option
     is then built from this mask, so the score is the mask's it used."""
-    from covering.point_discovery import f_columns
-    from covering.traps import find_traps
+    from covering.point_discovery import discovery_traps
 
-    found = find_traps(data, clusters=discovery.trap_clusters, dwell=discovery.trap_dwell,
-                       tolerance=discovery.trap_tolerance,
-                       columns=f_columns(discovery.trap_inputs, data.obs.shape[1]),
-                       rng=np.random.default_rng([seed, 19, index]))
+    found = discovery_traps(data, discovery, np.random.default_rng([seed, 19, index]))
     hits = int((found & fallen).sum())
     return found, {"fallen_share": float(fallen.mean()), "detected_share": float(found.mean()),
                    "detector_precision": hits / max(int(found.sum()), 1),

@@ -254,6 +254,15 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
                         index, started, log=log)
 
 
+def discovery_traps(data: Transitions, discovery, rng: np.random.Generator) -> np.ndarray:
+    """`covering.traps.find_traps` on `data` with the trap settings of `discovery`."""
+    from covering.traps import find_traps
+
+    return find_traps(data, clusters=discovery.trap_clusters, dwell=discovery.trap_dwell,
+                      tolerance=discovery.trap_tolerance,
+                      columns=f_columns(discovery.trap_inputs, data.obs.shape[1]), rng=rng)
+
+
 def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Generator,
                  policy_rng: np.random.Generator, index: int, started: float, *, log=None,
                  trapped: np.ndarray | None = None):
@@ -267,12 +276,8 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
     columns = f_columns(discovery.f_inputs, data.obs.shape[1])
     f, stats = train_eigenfunction(data, eigen, seed=int(f_rng.integers(2**31)), columns=columns)
     if trapped is None and discovery.traps == "excluded":
-        from covering.traps import find_traps
-
-        trapped = find_traps(data, clusters=discovery.trap_clusters, dwell=discovery.trap_dwell,
-                             tolerance=discovery.trap_tolerance,
-                             columns=f_columns(discovery.trap_inputs, data.obs.shape[1]),
-                             rng=np.random.default_rng(policy_rng.integers(2**31)))
+        trapped = discovery_traps(data, discovery,
+                                  np.random.default_rng(policy_rng.integers(2**31)))
     option, f = build_option(data, f, discovery.k, option_learner(data, discovery, ddpg),
                              orient=discovery.orient, start_obs=data.obs[segment_starts(data)],
                              rng=policy_rng, reward=discovery.option_reward,
