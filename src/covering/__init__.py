@@ -6,4 +6,8 @@ registers its Gymnasium environments under the `covering/` namespace.
 
 __version__ = "0.1.0"
 
+from covering.blas import pin_blas_kernels  # noqa: E402
+
+pin_blas_kernels()   # before numpy loads: the same BLAS kernels on every x86-64 CPU
+
 from covering import envs as _envs  # noqa: E402,F401  (registers environments)

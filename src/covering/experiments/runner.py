@@ -19,6 +19,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from covering.blas import blas_env
 from covering.experiments.registry import get_task
 from covering.experiments.spec import Run, Sweep, expand, sweep_to_dict
 from covering.experiments.store import THREAD_ENV, ResultsStore, execute_run
@@ -112,7 +113,7 @@ def _ray(jobs: list[tuple], workers: int, address: str | None) -> Iterator[dict]
     if started_here:
         ray.init(address=address, num_cpus=None if address else workers,
                  include_dashboard=False, log_to_driver=False, configure_logging=False,
-                 runtime_env={"env_vars": THREAD_ENV})
+                 runtime_env={"env_vars": {**THREAD_ENV, **blas_env()}})
     try:
         remote = ray.remote(num_cpus=1)(execute_run)
         pending = {remote.remote(*job): job for job in jobs}

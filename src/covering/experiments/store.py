@@ -29,6 +29,7 @@ import traceback
 from pathlib import Path
 
 from covering import __version__
+from covering.blas import cpu_model
 from covering.config import from_dict
 from covering.experiments.registry import RunContext, get_task
 from covering.io import CheckpointError, atomic_write_json, atomic_write_text, read_json
@@ -182,7 +183,8 @@ def execute_run(task_name: str, config_dict: dict, seed: int, run_id: str, label
                 "run_id": run_id, "seed": seed, "labels": labels, "metrics": metrics,
                 "timing": {**timing, "wall_seconds": seconds},
                 "finished": datetime.datetime.now().isoformat(timespec="seconds"),
-                "host": platform.node()})
+                "host": platform.node(), "cpu": cpu_model(),
+                "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE")})
         except Exception as err:  # kept with the run; the sweep goes on
             text = traceback.format_exc()
             log.write(text)
