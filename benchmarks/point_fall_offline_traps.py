@@ -9,6 +9,9 @@ marked) and the bridge built, the block dropped with the robot not fallen (what 
 
     cd benchmarks && python point_fall_offline_traps.py --seeds 0 1 --inputs positions position \
         --out ../docs/results/point_fall_offline_traps.json
+
+`--save-data DIR` keeps the data (`seedS-option1.npz`), for `point_fall_online_fit.py` to
+build option 1 from it with a spec's agent (`--spec point-offline --agent dco-3-bridge`).
 """
 
 from __future__ import annotations
@@ -23,15 +26,19 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 from common import report  # noqa: E402
 from point_fall_f import BLOCK_Z, DROPPED_BELOW  # noqa: E402
+from point_fall_online_data import save_option_data  # noqa: E402
 from point_fall_online_fit import robot_fallen  # noqa: E402
 
 
-def score(seed: int, inputs: list[str], episodes: int, steps: int) -> list[dict]:
+def score(seed: int, inputs: list[str], episodes: int, steps: int,
+          save_data: str | None = None) -> list[dict]:
     from covering.config.point import PointDiscoveryConfig
     from covering.point_discovery import discovery_traps, sample_point
 
     data = sample_point("fall", episodes, steps, np.random.default_rng([seed, 5]),
                         observe_block=True, action_repeat=10)
+    if save_data:   # for point_fall_online_fit.py, which builds options from it
+        save_option_data(save_data, seed, 0, data)
     fallen = robot_fallen(data.next_obs)
     bridge = (data.next_obs[:, BLOCK_Z] < DROPPED_BELOW) & ~fallen
     rows = []
@@ -56,11 +63,12 @@ def main() -> None:
     parser.add_argument("--inputs", nargs="+", default=["positions", "position"])
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--save-data", help="save the data here as seedS-option1.npz")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     rows = [row for seed in args.seeds
-            for row in score(seed, args.inputs, args.episodes, args.steps)]
+            for row in score(seed, args.inputs, args.episodes, args.steps, args.save_data)]
     lines = ["| seed | trap_inputs | robot fallen: share of data | bridge built: share | "
              "marked: share | precision | recall | bridge-built states marked |",
              "|---:|---|---:|---:|---:|---:|---:|---:|"]
