@@ -1,5 +1,7 @@
-"""Shared test set-up: one torch thread, so the suite behaves the same on 2 cores as on many."""
+"""Shared test set-up: one torch thread, so the suite behaves the same on 2 cores as on many,
+and covering imported before torch, so that its BLAS kernel pin holds here as in the workers."""
 
+import covering  # noqa: F401, I001  (first: it pins the BLAS kernels before numpy loads)
 import pytest
 import torch
 

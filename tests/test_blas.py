@@ -46,6 +46,15 @@ def test_importing_covering_sets_the_core_unless_the_user_did():
     show = "import os, covering; print(os.environ.get('OPENBLAS_CORETYPE', ''))"
     assert _python(show) == expected
     assert _python(show, OPENBLAS_CORETYPE="Zen") == "Zen"
+    # numpy first: too late for this process, so its workers are left as it is
+    late = "import numpy, os, covering; print(os.environ.get('OPENBLAS_CORETYPE', ''))"
+    assert _python(late) == ""
+
+
+def test_the_suite_runs_with_the_pin_its_workers_inherit():
+    from covering.blas import pin_blas_kernels
+
+    assert pin_blas_kernels() == (core_for(platform.machine(), cpu_flags()) or None)
 
 
 def test_blas_env_passes_the_variable_on(monkeypatch):

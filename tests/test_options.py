@@ -353,8 +353,14 @@ def test_termination_set_holds_about_k_percent_of_sampled_states(name, seed):
     f_data = found.eigenfunction(data.obs)
     assert found.threshold == pytest.approx(np.percentile(f_data, 30), abs=1e-9)
     fraction = found.option.termination[data.state].mean()
-    # Strictly below the 30th percentile; repeated states make ties, so a little less.
-    assert 0.2 <= fraction <= 0.3 + 1 / data.size
+    # The set is f < threshold, strictly below the 30th percentile. Repeated states make
+    # ties at it, and f of one state evaluated in another batch may differ in its last bits,
+    # so a state whose f is the threshold may fall either side.
+    noise = 1e-6 * max(1.0, abs(found.threshold))
+    below = np.mean(f_data < found.threshold - noise)
+    at_most = np.mean(f_data <= found.threshold + noise)
+    assert below <= fraction <= at_most
+    assert 0.2 <= fraction and below <= 0.3 + 1 / data.size
 
 
 def test_orientation_puts_the_start_cell_in_the_initiation_set():

@@ -12,14 +12,17 @@ every x86-64 CPU since 2013) before numpy loads, unless the user has set it. On 
 (ARM, or an x86 CPU without AVX2) nothing is set. torch's own kernels are not touched.
 
 It only takes effect in a process where numpy is not yet loaded: the `covering` command, and
-the sweep's workers, which inherit it (Ray's through their runtime environment). A script that
-imports numpy before covering gets the native kernels, unless it sets the variable itself.
+the sweep's workers, which inherit it (Ray's through their runtime environment). Where numpy
+(or torch, which loads it) came first, nothing is set: this process already runs the native
+kernels, and workers it starts must run the same ones, or a local sweep would not give a
+serial one's numbers. Such a script can set the variable itself, before its imports.
 """
 
 from __future__ import annotations
 
 import os
 import platform
+import sys
 from pathlib import Path
 
 VARIABLE = "OPENBLAS_CORETYPE"
@@ -62,9 +65,10 @@ def cpu_model(cpuinfo: str | Path = "/proc/cpuinfo") -> str:
 
 
 def pin_blas_kernels() -> str | None:
-    """Set OPENBLAS_CORETYPE for this process and the ones it starts, unless it is set already;
-    return the core type in force (None: OpenBLAS chooses)."""
-    if VARIABLE not in os.environ:
+    """Set OPENBLAS_CORETYPE for this process and the ones it starts, unless it is set already
+    or numpy is loaded (too late for this process); return the core type in force (None:
+    OpenBLAS chooses)."""
+    if VARIABLE not in os.environ and "numpy" not in sys.modules:
         core = core_for(platform.machine(), cpu_flags())
         if core is not None:
             os.environ[VARIABLE] = core
