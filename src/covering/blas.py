@@ -6,8 +6,8 @@ on a CPU that has it, AVX2 ones on one that does not. The two sum in different o
 product's last bit can differ, and a learning run that feeds such a product back (f evaluated
 in numpy decides a termination set, which decides the data) then drifts: the same code and
 seed gave Pinball online runs of 478,412 and 480,219 steps on two machines, and 478,412 again
-on the second once the Haswell kernels were forced (docs/results/online.md, "Rerun on a new
-machine"). Importing `covering` therefore sets `OPENBLAS_CORETYPE=Haswell` (AVX2 and FMA, on
+on the second once the Haswell kernels were forced (docs/results/online.md, "Regenerated on a
+new machine"). Importing `covering` therefore sets `OPENBLAS_CORETYPE=Haswell` (AVX2 and FMA, on
 every x86-64 CPU since 2013) before numpy loads, unless the user has set it. On other CPUs
 (ARM, or an x86 CPU without AVX2) nothing is set. torch's own kernels are not touched.
 
@@ -38,30 +38,28 @@ def core_for(machine: str, cpu_flags: set[str] | frozenset[str]) -> str | None:
     return PINNED_CORE if NEEDED_FLAGS <= set(cpu_flags) else None
 
 
-def cpu_flags(cpuinfo: str | Path = "/proc/cpuinfo") -> frozenset[str]:
-    """The instruction-set flags of the first CPU in /proc/cpuinfo (empty where there is none,
-    as on macOS and Windows: nothing is pinned there)."""
+def _cpuinfo_field(name: str, cpuinfo: str | Path) -> str | None:
+    """The value of the first CPU's `name` line in /proc/cpuinfo (None where there is none)."""
     try:
         text = Path(cpuinfo).read_text()
     except OSError:
-        return frozenset()
+        return None
     for line in text.splitlines():
-        if line.startswith("flags"):
-            return frozenset(line.partition(":")[2].split())
-    return frozenset()
+        if line.startswith(name):
+            return line.partition(":")[2].strip()
+    return None
+
+
+def cpu_flags(cpuinfo: str | Path = "/proc/cpuinfo") -> frozenset[str]:
+    """The instruction-set flags of the first CPU in /proc/cpuinfo (empty where there is none,
+    as on macOS and Windows: nothing is pinned there)."""
+    return frozenset((_cpuinfo_field("flags", cpuinfo) or "").split())
 
 
 def cpu_model(cpuinfo: str | Path = "/proc/cpuinfo") -> str:
     """The CPU's model name (the architecture where /proc/cpuinfo has none), for the records
     of where a run ran."""
-    try:
-        text = Path(cpuinfo).read_text()
-    except OSError:
-        text = ""
-    for line in text.splitlines():
-        if line.startswith("model name"):
-            return line.partition(":")[2].strip()
-    return platform.machine()
+    return _cpuinfo_field("model name", cpuinfo) or platform.machine()
 
 
 def pin_blas_kernels() -> str | None:

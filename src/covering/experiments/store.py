@@ -29,6 +29,7 @@ import traceback
 from pathlib import Path
 
 from covering import __version__
+from covering.blas import VARIABLE as BLAS_VARIABLE
 from covering.blas import cpu_model
 from covering.config import from_dict
 from covering.experiments.registry import RunContext, get_task
@@ -184,7 +185,7 @@ def execute_run(task_name: str, config_dict: dict, seed: int, run_id: str, label
                 "timing": {**timing, "wall_seconds": seconds},
                 "finished": datetime.datetime.now().isoformat(timespec="seconds"),
                 "host": platform.node(), "cpu": cpu_model(),
-                "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE")})
+                "openblas_coretype": os.environ.get(BLAS_VARIABLE)})
         except Exception as err:  # kept with the run; the sweep goes on
             text = traceback.format_exc()
             log.write(text)
