@@ -8,6 +8,10 @@ policy (300-300) as the point tasks run them, each cost beside what it replaced.
     act, numpy             the same through numpy views of its tensors (used)
     option policy, torch   the DDPG actor on one observation through torch
     option policy, numpy   the same through numpy (`ActorPolicy`, used)
+    update's products      the matrix products one double-DQN update must make, alone (the
+                           forward passes on s and s' through the online net and on s'
+                           through the target, and the backward pass's products): the floor
+                           of the update's cost on this core
     DDPG update            one critic and one actor step, batch 100 (an offline fit is 20,000)
     env step               `PointEnv.step` in PointMaze
 
@@ -55,6 +59,19 @@ def per_call_ms(*calls, n: int, rounds: int = 5) -> list[float]:
     return [1e3 * b for b in best]
 
 
+def update_products(net: torch.nn.Module, batch: int) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """The matrix products of one double-DQN update of `net` on `batch` transitions, as
+    operand pairs: per linear layer, three forward products (online on s and s', target on
+    s') and the backward pass's two (the weight's gradient, and the input's below the first
+    layer)."""
+    pairs = []
+    for i, layer in enumerate(m for m in net.modules() if isinstance(m, torch.nn.Linear)):
+        weight = layer.weight.detach()
+        x, grad = torch.randn(batch, layer.in_features), torch.randn(batch, layer.out_features)
+        pairs += [(x, weight.T)] * 3 + [(grad.T, x)] + ([(grad, weight)] if i else [])
+    return pairs
+
+
 def high_level(fused: bool) -> DQNHighLevel:
     low, high = observation_bounds(LAYOUTS["maze"], False, 2000)
     level = DQNHighLevel(low, high, 9, DQNConfig(), seed=0)
@@ -82,6 +99,9 @@ def main() -> None:
         *(lambda level=level, batch=batch: level.dqn.update(**batch)
           for level, batch in zip(levels, batches, strict=True)), n=n)
     level = levels[1]
+    products = update_products(level.dqn.online, 64)
+    results["update's products"], = per_call_ms(
+        lambda: [torch.mm(a, b) for a, b in products], n=n)
     obs = np.asarray(level.replay.sample(1, level.generator)["obs"][0].numpy())
     available = np.ones(9, dtype=bool)
     results["act, torch"], results["act, numpy"] = per_call_ms(
@@ -116,13 +136,21 @@ def main() -> None:
              "option policy, numpy": "option policy, torch"}
     for name, ms in results.items():
         ratio = f"{results[pairs[name]] / ms:.1f}x cheaper" if name in pairs else ""
+        if name == "update's products":
+            ratio = f"{results['update, fused Adam'] / ms:.1f}x below the fused update"
         lines.append(f"| {name} | {ms:.3f} | {ratio} |")
-    update = results["update, fused Adam"]
+    update, floor = results["update, fused Adam"], results["update's products"]
     hours = {every: SWEEP_DECISIONS / every * update / 1e3 / 3600 for every in (1, 4)}
+    floor_hours = SWEEP_DECISIONS / 4 * floor / 1e3 / 3600
+    flops = sum(2 * a.shape[0] * a.shape[1] * b.shape[1] for a, b in products)
     lines += ["", f"A 5-seed point-offline sweep makes at most {SWEEP_DECISIONS:,} high-level "
               f"decisions: its updates alone take {hours[1]:.1f} core-hours at one per "
-              f"decision, {hours[4]:.1f} at one per 4 (the point runs' `train_every`)."]
+              f"decision, {hours[4]:.1f} at one per 4 (the point runs' `train_every`). "
+              f"An update's matrix products alone ({flops / 1e6:.0f} MFLOP, "
+              f"{flops / floor / 1e6:.0f} GFLOP/s here) would still take "
+              f"{floor_hours:.1f} core-hours at one per 4."]
     meta = {"n": n, "sweep_decisions": SWEEP_DECISIONS, "update_core_hours": hours,
+            "update_products_mflop": flops / 1e6, "update_products_core_hours": floor_hours,
             "torch": torch.__version__}
     report(args.out, args.json, results, meta, "\n".join(lines))
 
