@@ -1,4 +1,4 @@
-"""Environments: grid worlds, Pinball and the MuJoCo point tasks (Atari in a later issue).
+"""Environments: grid worlds, Pinball, the MuJoCo point tasks and three Atari games.
 
 Importing `covering` registers them with Gymnasium under the `covering/` namespace.
 """
@@ -11,7 +11,8 @@ __all__ = ["GridMap", "MapError", "bundled_maps", "load_map", "parse_map", "regi
 
 
 def register_envs() -> None:
-    """Register `covering/Grid-v0`, the Pinball ids and the point tasks (idempotent)."""
+    """Register `covering/Grid-v0`, the Pinball ids, the point tasks and the Atari games
+    (idempotent)."""
     if "covering/Grid-v0" not in registry:
         register(id="covering/Grid-v0", entry_point="covering.envs.grid:GridEnv")
     # Pinball (covering.envs.pinball): the paper's domain, then one id per bundled .cfg file,
@@ -38,6 +39,14 @@ def register_envs() -> None:
         if env_id not in registry:
             register(id=env_id, entry_point="covering.envs.point.env:PointEnv",
                      max_episode_steps=2000, kwargs={"task": task})
+
+    # Atari (covering.envs.atari, needs ale-py): ALE v5 with DQN's preprocessing and the
+    # player's position in `info`.
+    for env_id, game in (("covering/MontezumaRevenge-v0", "montezuma"),
+                         ("covering/MsPacman-v0", "mspacman"), ("covering/Amidar-v0", "amidar")):
+        if env_id not in registry:
+            register(id=env_id, entry_point="covering.envs.atari:make_atari",
+                     kwargs={"game": game})
 
 
 register_envs()
