@@ -1,5 +1,5 @@
 """The `covering` command: `eigen`, `coverage`, `cover-time`, `sweep`, `report`, `experiment`,
-`discover`, `diayn`, `archive`
+`discover`, `diayn`, `atari`, `archive`
 (see `covering <command> --help`).
 
 Bad input ends with one line on stderr, `covering: error: ...`, and exit status 2.
@@ -18,6 +18,7 @@ from covering.config import (
     POINT_DIAYN,
     DIAYNConfig,
     DiscoveryConfig,
+    DQNConfig,
     EigenConfig,
     GridSampleConfig,
     OptionConfig,
@@ -157,6 +158,23 @@ def make_parser() -> argparse.ArgumentParser:
     add_config_args(diayn, DIAYNConfig, title="DIAYN", unset=True)
     add_config_args(diayn, SACConfig, title="SAC, the skill learner", unset=True)
 
+    from covering.config.atari import ATARI_GAMES, AtariDiscoveryConfig
+
+    atari = sub.add_parser("atari", help="discover options from pixels in an Atari game and "
+                                         "plot where they terminate (Figure 4h-j)")
+    atari.add_argument("--game", required=True, choices=ATARI_GAMES)
+    atari.add_argument("--options", type=int, default=3, help="options to discover (default: 3)")
+    atari.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    atari.add_argument("--out", required=True, metavar="DIR",
+                       help="where the summary, the figure and its data go")
+    atari.add_argument("--json", action="store_true",
+                       help="end with one JSON line: below_median_share and terminated_share "
+                            "per option, separation_ratio, seconds")
+    add_config_args(atari, AtariDiscoveryConfig, title="discovery")
+    add_config_args(atari, EigenConfig, title="f (options --f-...)", unset=True, prefix="f-")
+    add_config_args(atari, DQNConfig, title="the option policy (options --policy-...)",
+                    unset=True, prefix="policy-")
+
     archive = sub.add_parser("archive", help="copy a results folder's finished runs, text "
                                              "files only (no weights), into another folder")
     archive.add_argument("dir", metavar="DIR", help="the --out directory of a sweep")
@@ -234,6 +252,34 @@ def run_diayn(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_atari(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from covering.config.atari import ATARI_DQN, ATARI_EIGEN, AtariDiscoveryConfig, AtariRunConfig
+    from covering.experiments.atari import atari_figure, atari_task
+    from covering.experiments.registry import RunContext
+    from covering.io import atomic_write_json
+
+    config = AtariRunConfig(game=args.game, options=args.options,
+                            discovery=build(AtariDiscoveryConfig, args),
+                            eigen=build(EigenConfig, args, ATARI_EIGEN),
+                            dqn=build(DQNConfig, args, ATARI_DQN))
+    out = Path(args.out)
+    ctx = RunContext(("option", "terminated_share", "below_median_share", "random_below_median",
+                      "start_distance", "median_steps"), log_handle=sys.stderr, directory=out)
+    summary = atari_task(config, args.seed, ctx)
+    atomic_write_json(out / "config.json", {"config": to_dict(config), "seed": args.seed})
+    atomic_write_json(out / "summary.json", summary)
+    figure = atari_figure({config.game: out}, out / "atari_terminations.png")
+    print(f"figure written to {figure}", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"game": config.game, "seed": args.seed, "options": config.options,
+                          **{key: summary[key] for key in (
+                              "below_median_share", "terminated_share", "random_below_median",
+                              "start_distance", "separation_ratio", "seconds")}}))
+    return 0
+
+
 def run_experiment_command(args: argparse.Namespace) -> int:
     """`sweep`, `report`, `experiment` and `discover`: they print as they go instead of
     returning one result."""
@@ -244,6 +290,8 @@ def run_experiment_command(args: argparse.Namespace) -> int:
         return run_discover(args)
     if args.command == "diayn":
         return run_diayn(args)
+    if args.command == "atari":
+        return run_atari(args)
     if args.command == "archive":
         from covering.experiments.store import archive_runs
 
@@ -332,7 +380,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command in ("sweep", "report", "experiment", "discover", "diayn", "archive"):
+        if args.command in ("sweep", "report", "experiment", "discover", "diayn", "atari",
+                            "archive"):
             return run_experiment_command(args)
         result = run(args)
     except KeyboardInterrupt:

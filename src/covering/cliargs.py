@@ -13,15 +13,17 @@ import math
 import typing
 
 
-def _option(name: str) -> str:
-    return "--" + name.replace("_", "-")
+def _option(name: str, prefix: str = "") -> str:
+    return "--" + prefix + name.replace("_", "-")
 
 
 def add_config_args(parser: argparse.ArgumentParser, cls, *, title: str | None = None,
-                    defaults: dict | None = None, unset: bool = False) -> None:
+                    defaults: dict | None = None, unset: bool = False,
+                    prefix: str = "") -> None:
     """Add one option per field of dataclass `cls`; `defaults` overrides field defaults. A
     field that is itself a dataclass gets no option (add its class's own). With `unset`, an
-    option not given parses as None, for `build` to take from a base config chosen later."""
+    option not given parses as None, for `build` to take from a base config chosen later.
+    `prefix` starts every option's name (`--f-lr`), for two classes with fields of one name."""
     group = parser.add_argument_group(title or cls.__name__, (cls.__doc__ or "").strip())
     hints = typing.get_type_hints(cls)
     defaults = defaults or {}
@@ -34,7 +36,7 @@ def add_config_args(parser: argparse.ArgumentParser, cls, *, title: str | None =
         kwargs: dict = {"dest": f"{cls.__name__}.{field.name}",
                         "default": None if unset else default}
         if kind is bool:
-            group.add_argument(_option(field.name), action=argparse.BooleanOptionalAction,
+            group.add_argument(_option(field.name, prefix), action=argparse.BooleanOptionalAction,
                                help=f"{help_text} (default: {default})", **kwargs)
             continue
         if typing.get_origin(kind) is tuple:
@@ -46,7 +48,8 @@ def add_config_args(parser: argparse.ArgumentParser, cls, *, title: str | None =
             kwargs["choices"] = field.metadata["choices"]
             kwargs.pop("metavar", None)
         shown = "inf" if isinstance(default, float) and math.isinf(default) else default
-        group.add_argument(_option(field.name), help=f"{help_text} (default: {shown})", **kwargs)
+        group.add_argument(_option(field.name, prefix), help=f"{help_text} (default: {shown})",
+                           **kwargs)
 
 
 def build(cls, namespace: argparse.Namespace, base=None, **nested):

@@ -50,6 +50,21 @@ def save_arrays(directory: str | Path, arrays: dict) -> None:
         np.save(buffer, array, allow_pickle=False)
         atomic_write_bytes(Path(directory) / f"{name}.npy", buffer.getvalue())
 
+def load_arrays(directory: str | Path) -> dict:
+    """The arrays `save_arrays` wrote to `directory`, by name (never unpickled)."""
+    import numpy as np
+
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise CheckpointError(f"{directory} is missing: run the experiment that writes it first")
+    try:
+        return {path.stem: np.load(path, allow_pickle=False)
+                for path in sorted(directory.glob("*.npy"))}
+    except ValueError as err:
+        raise CheckpointError(f"{directory} holds an unreadable array ({err}): the files are "
+                              "corrupted; run the experiment again") from None
+
+
 def atomic_write_text(path: str | Path, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 

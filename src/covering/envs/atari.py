@@ -156,12 +156,14 @@ def make_atari(game: str, *, frame_stack: int = 4, noop_max: int = 30,
     return PlayerInfo(env, game)
 
 
-def first_frame(game: str, seed: int = 0) -> np.ndarray:
-    """The game's RGB frame (210, 160, 3) right after a reset without no-ops: the background
-    the figures draw positions over."""
+def first_frame(game: str, seed: int = 0, wait: int = 250) -> np.ndarray:
+    """The game's RGB frame (210, 160, 3) after `wait` frames of no-ops from a reset (Amidar
+    draws its board only after a while): the background the figures draw positions over."""
     env = ale_env(game, frameskip=1, repeat_action_probability=0.0)
     try:
         frame, _ = env.reset(seed=seed)
+        for _ in range(wait):
+            frame, *_ = env.step(0)
         return np.asarray(frame)
     finally:
         env.close()

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 BUILT_IN = ("covering.experiments.grid_tasks", "covering.experiments.pinball",
-            "covering.experiments.point")
+            "covering.experiments.point", "covering.experiments.atari")
 """The modules that register the package's own tasks."""
 
 TASKS: dict[str, Task] = {}

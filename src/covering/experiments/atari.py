@@ -1,0 +1,154 @@
+"""The `atari` task: options discovered from pixels in one game (the paper's Section 4.3,
+Figure 4h-j), one run per game and seed.
+
+Each run discovers `options` options one after another from random play
+(`covering.atari_discovery`), then runs each from the start `discovery.trajectories` times
+(epsilon-greedy, until it terminates, its cap or the episode's end), beside random play for
+the same numbers of steps. The summary gives per option:
+
+    terminated_share      the runs that ended in the option's termination set
+    below_median_share    of those ends, the share where random play's visitation density is
+                          below its median (density over 8-pixel cells, and rooms in
+                          Montezuma, from the random play option 1 was learned from)
+    random_below_median   the same share for random play's ends at the same step counts
+    start_distance        the mean screen distance of those ends from the start (pixels)
+
+and `separation`: the distance between the options' termination centroids against their
+spread. The figure draws the ends over the game's first frame (`atari_figure`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from covering.config.atari import AtariRunConfig
+from covering.experiments.registry import Task, register
+
+SUMMARY_PER_OPTION = ("terminated_share", "below_median_share", "random_below_median",
+                      "start_distance", "median_steps")
+
+
+def atari_task(config: AtariRunConfig, seed: int, ctx) -> dict:
+    """Discover the options, then see where each terminates (module docstring)."""
+    from covering.atari_discovery import (
+        below_median_share,
+        discover_atari_options,
+        option_ends,
+        random_ends,
+        separation,
+    )
+    from covering.envs.atari import first_frame
+    from covering.io import save_arrays
+
+    started = time.perf_counter()
+    found, plays, stats = discover_atari_options(config, seed, log=ctx.log)
+    discovery_seconds = time.perf_counter() - started
+    reference = plays[0]           # random play over the primitives alone
+    starts = reference.xy[np.r_[0, np.nonzero(~reference.transitions.continues)[0][:-1] + 1]]
+    start = starts.mean(axis=0)
+    arrays = {"frame": first_frame(config.game, seed), "play_xy": reference.xy,
+              "play_room": reference.room, "start_xy": start}
+    summary: dict = {"game": config.game, "frames_per_option": [p.transitions.size
+                                                                for p in plays],
+                     "thresholds": [d.option.threshold for d in found],
+                     "f_seconds": [s["seconds"] for s in stats]}
+    per_option: dict = {key: [] for key in SUMMARY_PER_OPTION}
+    ended_xy = []
+    rng = np.random.default_rng([seed, 13])
+    for i, discovered in enumerate(found):
+        ends = option_ends(config.game, discovered.option, config.discovery.trajectories, rng,
+                           epsilon=config.discovery.epsilon,
+                           max_steps=config.discovery.max_option_steps)
+        walks = random_ends(config.game, ends.steps, rng)
+        inside = ends.terminated
+        ended_xy.append(ends.xy[inside])
+        share = below_median_share(ends.xy[inside], ends.room[inside], reference.xy,
+                                   reference.room)
+        values = {"terminated_share": float(inside.mean()), "below_median_share": share,
+                  "random_below_median": below_median_share(walks.xy, walks.room, reference.xy,
+                                                            reference.room),
+                  "start_distance": (float(np.linalg.norm(ends.xy[inside] - start,
+                                                          axis=1).mean())
+                                     if inside.any() else None),
+                  "median_steps": float(np.median(ends.steps))}
+        for key, value in values.items():
+            per_option[key].append(value)
+            summary[f"option{i + 1}_{key}"] = value
+        ctx.record(option=i + 1, **values)
+        arrays.update({f"option_{i}_xy": ends.xy, f"option_{i}_room": ends.room,
+                       f"option_{i}_terminated": inside, f"option_{i}_steps": ends.steps,
+                       f"random_{i}_xy": walks.xy, f"random_{i}_room": walks.room})
+        ctx.log(f"option {i + 1}: {int(inside.sum())} of {len(inside)} runs terminated"
+                + ("" if share is None else
+                   f", {share:.2f} of them where random play is below its median density"))
+    summary.update(per_option)
+    summary.update({f"separation_{k}": v for k, v in separation(ended_xy).items()})
+    if ctx.directory is not None:
+        save_arrays(Path(ctx.directory) / "figure", arrays)
+    summary["discovery_seconds"] = discovery_seconds
+    summary["seconds"] = time.perf_counter() - started
+    return summary
+
+
+def atari_figure(run_dirs: dict[str, Path], path: Path) -> Path:
+    """Figure 4h-j: one panel per game (`run_dirs`: game -> a run's directory), each over the
+    game's first frame: where each option's runs from the start terminated (coloured by
+    option), where random play was after as many steps (grey), and the start (white)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from covering.io import load_arrays
+
+    fig, axes = plt.subplots(1, len(run_dirs), figsize=(4 * len(run_dirs), 5.4), squeeze=False)
+    colours = ("tab:red", "tab:cyan", "tab:orange")
+    for ax, (game, run_dir) in zip(axes[0], run_dirs.items(), strict=True):
+        arrays = load_arrays(Path(run_dir) / "figure")
+        ax.imshow(arrays["frame"], alpha=0.6)
+        i = 0
+        while f"option_{i}_xy" in arrays:
+            walks = arrays[f"random_{i}_xy"]
+            ax.scatter(walks[:, 0], walks[:, 1], s=10, c="0.7", marker="x",
+                       label="random play, same steps" if i == 0 else None)
+            inside = arrays[f"option_{i}_terminated"].astype(bool)
+            ends = arrays[f"option_{i}_xy"][inside]
+            ax.scatter(ends[:, 0], ends[:, 1], s=14, color=colours[i % len(colours)],
+                       edgecolors="black", linewidths=0.3,
+                       label=f"option {i + 1}: {inside.sum()} of {len(inside)} terminated")
+            i += 1
+        start = arrays["start_xy"]
+        ax.scatter([start[0]], [start[1]], s=60, c="white", edgecolors="black", marker="*",
+                   label="start")
+        ax.set_title(game)
+        ax.set_xlim(0, 160)
+        ax.set_ylim(210, 0)
+        ax.legend(fontsize=6, loc="lower left", framealpha=0.8)
+    fig.suptitle("Where the options terminate (Figure 4h-j)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def atari_figures(root, folder) -> list:
+    """Figure 4h-j from a sweep's first run of each game."""
+    from covering.io import read_json
+
+    first: dict[str, Path] = {}
+    for run_dir in sorted(Path(root).iterdir()):
+        if (run_dir / "figure" / "frame.npy").is_file():
+            game = read_json(run_dir / "config.json")["config"]["game"]
+            first.setdefault(game, run_dir)
+    return [atari_figure(first, Path(folder) / "atari_terminations.png")] if first else []
+
+
+register(Task("atari", AtariRunConfig, atari_task,
+              columns=("option", *SUMMARY_PER_OPTION), key="below_median_share",
+              metrics=tuple(f"option{i}_{k}" for i in (1, 2, 3) for k in SUMMARY_PER_OPTION)
+              + ("separation_ratio", "separation_centroid_distance", "separation_spread"),
+              timing=("seconds", "discovery_seconds"), figures=atari_figures))
