@@ -105,3 +105,22 @@ def add_option_ddpg_args(parser) -> None:
     parser.add_argument("--return-bound", action="store_true",
                         help="DDPG targets raised to the data's own return (ddpg.return_bound; "
                              "default off, the point task's)")
+
+
+def per_call_ms(*calls, n: int, rounds: int = 5) -> list[float]:
+    """Milliseconds per call of each of `calls`, the best of `rounds` runs of n calls, the
+    calls taking turns round by round (so a machine's load falls on them alike)."""
+    import time
+
+    import numpy as np
+
+    best = [np.inf] * len(calls)
+    for call in calls:
+        call()
+    for _ in range(rounds):
+        for i, call in enumerate(calls):
+            started = time.perf_counter()
+            for _ in range(n):
+                call()
+            best[i] = min(best[i], (time.perf_counter() - started) / n)
+    return [1e3 * b for b in best]

@@ -26,13 +26,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from common import report  # noqa: E402
+from common import per_call_ms, report  # noqa: E402
 
 from covering.config import DDPGConfig, DQNConfig  # noqa: E402
 from covering.envs.point.env import ACTION_HIGH, ACTION_LOW, PointEnv, observation_bounds  # noqa: E402
@@ -42,21 +41,6 @@ from covering.learners.dqn import DQNHighLevel  # noqa: E402
 
 torch.set_num_threads(1)
 SWEEP_DECISIONS = 15 * (200_000 + 1_400_000 + 3 * 200_000)   # 3 tasks x 5 seeds, at most
-
-
-def per_call_ms(*calls, n: int, rounds: int = 5) -> list[float]:
-    """Milliseconds per call of each of `calls`, the best of `rounds` runs of n calls, the
-    calls taking turns round by round (so a machine's load falls on them alike)."""
-    best = [np.inf] * len(calls)
-    for call in calls:
-        call()
-    for _ in range(rounds):
-        for i, call in enumerate(calls):
-            started = time.perf_counter()
-            for _ in range(n):
-                call()
-            best[i] = min(best[i], (time.perf_counter() - started) / n)
-    return [1e3 * b for b in best]
 
 
 def update_products(net: torch.nn.Module, batch: int) -> list[tuple[torch.Tensor, torch.Tensor]]:

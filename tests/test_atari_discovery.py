@@ -1,0 +1,121 @@
+"""Atari discovery: the density share and separation numbers by hand, the option policy over
+f's trunk on a chain of frames whose answer is known, and one tiny run end to end."""
+
+import numpy as np
+import pytest
+
+from covering.atari_discovery import (
+    Trunk,
+    TrunkDQNLearner,
+    below_median_share,
+    separation,
+    visitation,
+)
+from covering.config import DQNConfig, EigenConfig
+from covering.types import Transitions
+
+
+def test_visitation_counts_shares_of_cells_per_room():
+    xy = np.array([[1.0, 1.0], [2.0, 3.0], [9.0, 1.0], [1.0, 1.0]])
+    density = visitation(xy, np.array([0, 0, 0, 1]))
+    # (1, 1) and (2, 3) share room 0's cell (0, 0); (9, 1) is in cell (1, 0); room 1 has one
+    np.testing.assert_allclose(density(np.array([[0.5, 7.9], [8.0, 0.0], [1.0, 1.0],
+                                                 [50.0, 50.0]]), np.array([0, 0, 1, 0])),
+                               [0.5, 0.25, 0.25, 0.0])
+
+
+def test_below_median_share_by_hand():
+    # random play: 3 positions in cell A, 1 in cell B: densities 0.75 x 3 and 0.25, median 0.75
+    play = np.array([[1.0, 1.0], [2.0, 2.0], [3.0, 3.0], [20.0, 20.0]])
+    rooms = np.zeros(4, dtype=int)
+    points = np.array([[1.0, 2.0], [21.0, 21.0], [100.0, 100.0], [4.0, 4.0]])
+    # A (0.75, not below), B (0.25, below), never visited (0, below), A
+    assert below_median_share(points, np.zeros(4, dtype=int), play, rooms) == 0.5
+    # another room than random play's is never visited
+    assert below_median_share(points[:1], np.array([3]), play, rooms) == 1.0
+    assert below_median_share(points[:0], rooms[:0], play, rooms) is None
+
+
+def test_separation_by_hand():
+    left = np.array([[0.0, 0.0], [2.0, 0.0]])       # centroid (1, 0), distances 1, 1
+    right = np.array([[10.0, 0.0], [10.0, 2.0]])    # centroid (10, 1), distances 1, 1
+    result = separation([left, right])
+    assert result["centroid_distance"] == pytest.approx(np.hypot(9, 1))
+    assert result["spread"] == pytest.approx(1.0)
+    assert result["ratio"] == pytest.approx(np.hypot(9, 1))
+    assert separation([left, right[:0]])["ratio"] is None
+
+
+def chain_frames(x: np.ndarray) -> np.ndarray:
+    """12 x 12 frames of a chain of 10 states: state x lights column x + 1."""
+    frames = np.zeros((len(x), 12, 12, 1), dtype=np.uint8)
+    frames[np.arange(len(x)), :, np.asarray(x) + 1, 0] = 255
+    return frames
+
+
+def test_option_policy_over_the_trunk_learns_the_way_to_the_goal():
+    from covering.eigenfunction import train_eigenfunction
+
+    rng = np.random.default_rng(0)
+    x = [0]
+    actions = rng.integers(2, size=4000)             # 0: left, 1: right, clipped at the ends
+    for a in actions:
+        x.append(int(np.clip(x[-1] + (1 if a else -1), 0, 9)))
+    x = np.array(x)
+    continues = np.ones(len(actions), dtype=bool)
+    continues[-1] = False
+    data = Transitions(chain_frames(x[:-1]), actions, chain_frames(x[1:]), continues)
+    f, _ = train_eigenfunction(data, EigenConfig(hidden=(32,), train_steps=200, batch_size=64),
+                               seed=0)
+    terminal = x[1:] == 9
+    learner = TrunkDQNLearner(Trunk(f), 2, DQNConfig(hidden=(32,), batch_norm=False, lr=1e-3,
+                                                     tau=0.01, gamma=0.9, train_steps=1500),
+                              bounds=(0.0, 1.0))
+    policy = learner.fit(data, terminal.astype(float), terminal, np.random.default_rng(1))
+    chosen = policy(chain_frames(np.arange(9)))
+    assert np.sum(chosen == 1) >= 8, chosen          # right, toward the goal, nearly everywhere
+
+
+def tiny_config(game: str = "amidar"):
+    from covering.config.atari import AtariDiscoveryConfig, AtariRunConfig
+
+    return AtariRunConfig(game=game, options=2,
+                          discovery=AtariDiscoveryConfig(episodes=1, steps=60, trajectories=3,
+                                                         max_option_steps=15),
+                          eigen=EigenConfig(hidden=(16,), train_steps=10, batch_size=16),
+                          dqn=DQNConfig(hidden=(16,), batch_norm=False, train_steps=10))
+
+
+def test_atari_run_end_to_end_is_deterministic(tmp_path):
+    pytest.importorskip("ale_py")
+    from covering.experiments.atari import atari_figure, atari_task
+    from covering.experiments.registry import RunContext
+    from covering.io import load_arrays
+
+    columns = ("option", "terminated_share", "below_median_share", "random_below_median",
+               "start_distance", "median_steps")
+    runs = []
+    for name in ("first", "second"):
+        ctx = RunContext(columns, directory=tmp_path / name)
+        summary = atari_task(tiny_config(), 3, ctx)
+        runs.append((summary, ctx.rows, load_arrays(tmp_path / name / "figure")))
+    (first, rows, arrays), (second, _, again) = runs
+    assert len(rows) == 2 and first["frames_per_option"] == [60, 60]
+    for key in ("thresholds", "terminated_share", "below_median_share", "median_steps"):
+        assert first[key] == second[key]
+    for name, array in arrays.items():
+        np.testing.assert_array_equal(array, again[name])
+    assert arrays["frame"].shape == (210, 160, 3)
+    assert atari_figure({"amidar": tmp_path / "first"}, tmp_path / "fig.png").stat().st_size > 0
+
+
+def test_bad_game_and_settings_get_one_line_errors():
+    from covering.config import ConfigError
+    from covering.config.atari import AtariDiscoveryConfig, AtariRunConfig
+
+    with pytest.raises(ConfigError, match="game must be one of montezuma, mspacman, amidar"):
+        AtariRunConfig(game="pong")
+    with pytest.raises(ConfigError, match="percentile k must be in"):
+        AtariDiscoveryConfig(k=101)
+    with pytest.raises(ConfigError, match="options must be at least 1"):
+        AtariRunConfig(options=0)
