@@ -112,9 +112,11 @@ def make_parser() -> argparse.ArgumentParser:
 
     experiment = sub.add_parser("experiment", help="run the sweeps behind a result of the "
                                                    "paper, with reports and figures")
-    experiment.add_argument("name", choices=("pinball-offline", "point-offline", "online"),
+    experiment.add_argument("name", choices=("pinball-offline", "point-offline", "online",
+                                             "atari"),
                             help="pinball-offline: Figure 3e, Table 1 and Figure 4a-d; "
-                                 "point-offline: Figures 3f-h and 4e-g; online: Figures 3i-l")
+                                 "point-offline: Figures 3f-h and 4e-g; online: Figures 3i-l; "
+                                 "atari: Figure 4h-j")
     experiment.add_argument("--full", action="store_true",
                             help="the paper's budget (default: a reduced one, minutes on 2 cores)")
     experiment.add_argument("--out", default="runs", metavar="DIR",

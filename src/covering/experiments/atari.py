@@ -135,6 +135,53 @@ def atari_figure(run_dirs: dict[str, Path], path: Path) -> Path:
     return path
 
 
+TARGET_SHARE = 0.6   # issue 13: 60% of terminations where random play is below its median
+
+
+def atari_table(root) -> str:
+    """Per game and option, means over the sweep's seeds (and each seed's value): the runs
+    that terminated, the share of their ends below random play's median density (random
+    play's ends at the same step counts beside it), and their distance from the start; per
+    game, the separation of the options' termination centroids against their spread; then
+    the number of games that meet the 60% target."""
+    from covering.experiments.report import load_results
+
+    runs = load_results(root).runs
+    games = sorted({r["metrics"]["game"] for r in runs})
+
+    def values(game: str, name: str) -> list[float]:
+        return [r["metrics"][name] for r in sorted(runs, key=lambda r: r["seed"])
+                if r["metrics"]["game"] == game and r["metrics"].get(name) is not None]
+
+    def cell(vals: list[float], fmt: str = ".2f") -> str:
+        if not vals:
+            return "-"
+        each = ", ".join(f"{v:{fmt}}" for v in vals)
+        return f"{np.mean(vals):{fmt}} ({each})" if len(vals) > 1 else each
+
+    lines = ["| game | option | terminated | below median: option ends | below median: random "
+             "play, same steps | distance from the start (px) |", "|---|---:|---:|---:|---:|---:|"]
+    met = 0
+    for game in games:
+        shares = []
+        for i in (1, 2, 3):
+            below = values(game, f"option{i}_below_median_share")
+            if not values(game, f"option{i}_terminated_share"):
+                continue
+            shares += below
+            lines.append(f"| {game} | {i} | {cell(values(game, f'option{i}_terminated_share'))} "
+                         f"| {cell(below)} | {cell(values(game, f'option{i}_random_below_median'))}"
+                         f" | {cell(values(game, f'option{i}_start_distance'), '.0f')} |")
+        met += bool(shares) and float(np.mean(shares)) >= TARGET_SHARE
+    lines += ["", "| game | centroid distance / spread of the options' terminations |",
+              "|---|---:|"]
+    lines += [f"| {game} | {cell(values(game, 'separation_ratio'))} |" for game in games]
+    lines += ["", f"Games whose option ends fall below random play's median density in at least "
+                  f"{TARGET_SHARE:.0%} of cases (mean over options and seeds): {met} of "
+                  f"{len(games)}."]
+    return "\n".join(lines)
+
+
 def atari_figures(root, folder) -> list:
     """Figure 4h-j from a sweep's first run of each game."""
     from covering.io import read_json

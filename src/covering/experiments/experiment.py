@@ -8,6 +8,9 @@ figures, and one summary beside the paper's numbers.
     point-offline --full     the paper's budget: point-offline (Figures 3f-h), and Figure
                              4e-g from the first PointMaze dco-3 run
     online                   reduced budget: pinball-online-quick
+    atari                    reduced budget: atari-options-quick
+    atari --full             atari-options: 3 options per game from pixels, 3 seeds, where
+                             they terminate against random play (Figure 4h-j)
     online --full            the paper's budget: pinball-online (Figure 3i, and its main
                              comparison over 20 seeds, pinball-online-20) and point-online
                              (Figures 3j-l; PointMaze over 20 seeds, point-online-20;
@@ -54,6 +57,7 @@ EXPERIMENTS = {
     "pinball-offline": Experiment(quick=("pinball-offline-quick",),
                                   full=("pinball-offline", "pinball-k")),
     "point-offline": Experiment(quick=("point-offline-quick",), full=("point-offline",)),
+    "atari": Experiment(quick=("atari-options-quick",), full=("atari-options",)),
     "online": Experiment(quick=("pinball-online-quick",),
                          full=("pinball-online", "pinball-online-20", "point-online",
                                "point-online-20", "point-fall-online-20")),
@@ -278,6 +282,12 @@ def run_experiment(name: str, *, full: bool = False, out: str | Path = "runs",
                      f"{len(outcome.finished)} run now in {wall:.0f} s wall, "
                      f"{len(outcome.failed)} failed); full report: "
                      f"[{report_path.relative_to(out)}]({report_path.relative_to(out)})", ""]
+        if sweep.task == "atari":
+            from covering.experiments.atari import atari_table
+
+            sections += [atari_table(out / spec), "",
+                         f"![Figure 4h-j]({spec}/plots/atari_terminations.png)", ""]
+            continue
         if "discovery.k" in sweep.axes:
             sections += [table1(out / spec), ""]
         elif "online" in spec:
