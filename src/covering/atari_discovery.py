@@ -31,11 +31,14 @@ from covering.types import Transitions
 @dataclass(frozen=True)
 class AtariData:
     """Random play: the transitions (frames (N, 84, 84, 1) uint8), and after each step the
-    player's screen position (N, 2) and, in Montezuma, the room (N,) (0 elsewhere)."""
+    player's screen position (N, 2), in Montezuma the room (N,) (0 elsewhere), the lives left
+    (N,), and the step of the episode it was (N,; 1 for the first)."""
 
     transitions: Transitions
     xy: np.ndarray
     room: np.ndarray
+    lives: np.ndarray
+    t: np.ndarray
 
 
 def frame(obs: np.ndarray) -> np.ndarray:
@@ -68,7 +71,7 @@ def sample_atari(game: str, episodes: int, steps: int, rng: np.random.Generator,
     initiate (each run until its termination set, its cap or the episode's end)."""
     env = make_atari(game, frame_stack=1)
     n_actions = int(env.action_space.n)
-    obs, actions, next_obs, continues, xy, room = [], [], [], [], [], []
+    obs, actions, next_obs, continues, xy, room, lives, times = [], [], [], [], [], [], [], []
     for _ in tqdm(range(episodes), desc=f"random play ({game})", unit="episode",
                   disable=not progress):
         observation, info = env.reset(seed=int(rng.integers(2**31)))
@@ -89,6 +92,8 @@ def sample_atari(game: str, episodes: int, steps: int, rng: np.random.Generator,
             continues.append(not ended)
             xy.append(info["xy"])
             room.append(info.get("room", 0))
+            lives.append(info["lives"])
+            times.append(t + 1)
             current, ran = nxt, ran + 1
             if running is not None and (running.termination(nxt[None])[0]
                                         or ran >= max_option_steps):
@@ -98,7 +103,8 @@ def sample_atari(game: str, episodes: int, steps: int, rng: np.random.Generator,
     env.close()
     data = Transitions(np.array(obs), np.array(actions, dtype=np.int64), np.array(next_obs),
                        np.array(continues, dtype=bool))
-    return AtariData(data, np.array(xy, dtype=np.float64), np.array(room, dtype=np.int64))
+    return AtariData(data, np.array(xy, dtype=np.float64), np.array(room, dtype=np.int64),
+                     np.array(lives, dtype=np.int64), np.array(times, dtype=np.int64))
 
 
 # --- the option policy: double DQN over f's conv trunk ---------------------------------------

@@ -58,7 +58,12 @@ def atari_task(config: AtariRunConfig, seed: int, ctx) -> dict:
     per_option: dict = {key: [] for key in SUMMARY_PER_OPTION}
     ended_xy = []
     rng = np.random.default_rng([seed, 13])
-    for i, discovered in enumerate(found):
+    for i, (discovered, play) in enumerate(zip(found, plays, strict=True)):
+        summary.update({f"option{i + 1}_{k}": v for k, v in
+                        f_diagnostics(discovered, play, config.discovery.max_option_steps).items()})
+        arrays.update(f_arrays(discovered, play, i))
+        if ctx.directory is not None:
+            discovered.eigenfunction.save(Path(ctx.directory) / "options" / f"option{i + 1}")
         ends = option_ends(config.game, discovered.option, config.discovery.trajectories, rng,
                            epsilon=config.discovery.epsilon,
                            max_steps=config.discovery.max_option_steps)
@@ -91,6 +96,38 @@ def atari_task(config: AtariRunConfig, seed: int, ctx) -> dict:
     summary["discovery_seconds"] = discovery_seconds
     summary["seconds"] = time.perf_counter() - started
     return summary
+
+
+def f_arrays(discovered, play, index: int) -> dict:
+    """What f is over the frames it was learned from, for the diagnostics after a run: f
+    (oriented: the set is f < threshold), with each frame's screen position (after the step),
+    episode step and lives."""
+    f = discovered.eigenfunction(play.transitions.next_obs)
+    return {f"data_{index}_f": f.astype(np.float32), f"data_{index}_xy": play.xy,
+            f"data_{index}_t": play.t, f"data_{index}_lives": play.lives}
+
+
+def f_diagnostics(discovered, play, max_option_steps: int) -> dict:
+    """Whether f follows the game's clock rather than the player: its rank correlation over
+    the data with the episode's step, the lives left and the player's x and y; and of the
+    termination set's frames, the share later in their episode than an option run may last
+    (from the start such frames lie out of an option's reach)."""
+    from scipy.stats import spearmanr
+
+    f = discovered.eigenfunction(play.transitions.next_obs)
+    in_set = f < discovered.option.threshold
+
+    def rank(values) -> float | None:
+        values = np.asarray(values, dtype=np.float64)
+        if np.ptp(values) == 0 or np.ptp(f) == 0:
+            return None
+        return float(spearmanr(f, values).statistic)
+
+    return {"f_step_correlation": rank(play.t), "f_lives_correlation": rank(play.lives),
+            "f_x_correlation": rank(play.xy[:, 0]), "f_y_correlation": rank(play.xy[:, 1]),
+            "set_share": float(in_set.mean()),
+            "set_beyond_reach": (float(np.mean(play.t[in_set] > max_option_steps))
+                                 if in_set.any() else None)}
 
 
 def atari_figure(run_dirs: dict[str, Path], path: Path) -> Path:
