@@ -41,9 +41,24 @@ class AtariData:
     t: np.ndarray
 
 
-def frame(obs: np.ndarray) -> np.ndarray:
-    """The single frame of a `make_atari(frame_stack=1)` observation, channels last."""
-    return np.moveaxis(np.asarray(obs), 0, -1)
+def frame(obs: np.ndarray, rows: slice = slice(None)) -> np.ndarray:
+    """The single frame of a `make_atari(frame_stack=1)` observation, channels last, cut to
+    `rows`."""
+    return np.moveaxis(np.asarray(obs), 0, -1)[rows]
+
+
+def view_rows(game: str, field_only: bool) -> slice:
+    """The rows of a frame f sees: the playing field alone (`field_only`: the score and the
+    lives left, clocks that random play only ever moves one way, cut off, as DQN cut its
+    frames to the playing area) or the whole frame."""
+    from covering.envs.atari import GAMES
+
+    return GAMES[game].field_rows() if field_only else slice(None)
+
+
+def life_lost(info: dict, lives: int) -> bool:
+    """Whether the step that gave `info` cost a life (`lives`: those left before it)."""
+    return int(info["lives"]) < lives
 
 
 def choose(options: tuple, current: np.ndarray, n_actions: int,
@@ -65,17 +80,21 @@ def option_action(option, current: np.ndarray, n_actions: int, epsilon: float,
 
 def sample_atari(game: str, episodes: int, steps: int, rng: np.random.Generator, *,
                  options: tuple = (), max_option_steps: int = 300, epsilon: float = 0.05,
+                 life_loss_ends: bool = False, field_only: bool = False,
                  progress: bool = False) -> AtariData:
     """`episodes` episodes of at most `steps` agent steps of the uniform random behaviour:
     at every decision a uniform choice among the primitive actions and the options that
-    initiate (each run until its termination set, its cap or the episode's end)."""
+    initiate (each run until its termination set, its cap or the episode's end). With
+    `life_loss_ends` an episode ends at its first life lost; `field_only` cuts the frames to
+    the playing field (`view_rows`)."""
     env = make_atari(game, frame_stack=1)
+    rows = view_rows(game, field_only)
     n_actions = int(env.action_space.n)
     obs, actions, next_obs, continues, xy, room, lives, times = [], [], [], [], [], [], [], []
     for _ in tqdm(range(episodes), desc=f"random play ({game})", unit="episode",
                   disable=not progress):
         observation, info = env.reset(seed=int(rng.integers(2**31)))
-        current, running, ran = frame(observation), None, 0
+        current, running, ran, left = frame(observation, rows), None, 0, int(info["lives"])
         for t in range(steps):
             if running is None:
                 running, ran = choose(options, current, n_actions, rng), 0
@@ -84,8 +103,9 @@ def sample_atari(game: str, episodes: int, steps: int, rng: np.random.Generator,
             else:
                 action = option_action(running, current, n_actions, epsilon, rng)
             observation, _, terminated, truncated, info = env.step(action)
-            nxt = frame(observation)
-            ended = terminated or truncated or t == steps - 1
+            nxt = frame(observation, rows)
+            ended = (terminated or truncated or t == steps - 1
+                     or (life_loss_ends and life_lost(info, left)))
             obs.append(current)
             actions.append(action)
             next_obs.append(nxt)
@@ -201,7 +221,8 @@ def discover_atari_options(config, seed: int, *, log=None, progress: bool = Fals
         play = sample_atari(config.game, discovery.episodes, discovery.steps, rng,
                             options=tuple(d.option for d in found),
                             max_option_steps=discovery.max_option_steps,
-                            epsilon=discovery.epsilon, progress=progress)
+                            epsilon=discovery.epsilon, life_loss_ends=discovery.life_loss_ends,
+                            field_only=discovery.field_only, progress=progress)
         option, trained = atari_option(play, n_actions, discovery, config.eigen, config.dqn,
                                        rng, np.random.default_rng([seed, 8, i]), i, log=log)
         found.append(option)
@@ -224,21 +245,22 @@ class Ends:
 
 
 def option_ends(game: str, option, runs: int, rng: np.random.Generator, *, epsilon: float,
-                max_steps: int) -> Ends:
+                max_steps: int, life_loss_ends: bool = False, field_only: bool = False) -> Ends:
     """`option` run from the start `runs` times (epsilon-greedy), each until it terminates,
-    reaches `max_steps` or the episode ends."""
+    reaches `max_steps` or the episode ends (or a life is lost, with `life_loss_ends`)."""
     env = make_atari(game, frame_stack=1)
-    n_actions = int(env.action_space.n)
+    n_actions, rows = int(env.action_space.n), view_rows(game, field_only)
     xy, room, steps, terminated = [], [], [], []
     for _ in range(runs):
         observation, info = env.reset(seed=int(rng.integers(2**31)))
-        current, done, ran = frame(observation), False, 0
+        current, done, ran, left = frame(observation, rows), False, 0, int(info["lives"])
         while not done:
             observation, _, over, cut, info = env.step(
                 option_action(option, current, n_actions, epsilon, rng))
-            current, ran = frame(observation), ran + 1
+            current, ran = frame(observation, rows), ran + 1
             done = bool(option.termination(current[None])[0])
-            if done or over or cut or ran >= max_steps:
+            if (done or over or cut or ran >= max_steps
+                    or (life_loss_ends and life_lost(info, left))):
                 break
         xy.append(info["xy"])
         room.append(info.get("room", 0))
@@ -248,19 +270,20 @@ def option_ends(game: str, option, runs: int, rng: np.random.Generator, *, epsil
     return Ends(np.array(xy), np.array(room), np.array(steps), np.array(terminated))
 
 
-def random_ends(game: str, lengths: np.ndarray, rng: np.random.Generator) -> Ends:
-    """Random play from the start for each of `lengths` steps (or until the episode ends):
-    where it is then."""
+def random_ends(game: str, lengths: np.ndarray, rng: np.random.Generator, *,
+                life_loss_ends: bool = False) -> Ends:
+    """Random play from the start for each of `lengths` steps (or until the episode ends, or
+    a life is lost with `life_loss_ends`): where it is then."""
     env = make_atari(game, frame_stack=1)
     n_actions = int(env.action_space.n)
     xy, room, steps = [], [], []
     for length in lengths:
         _, info = env.reset(seed=int(rng.integers(2**31)))
-        ran = 0
+        ran, left = 0, int(info["lives"])
         while ran < length:
             _, _, over, cut, info = env.step(int(rng.integers(n_actions)))
             ran += 1
-            if over or cut:
+            if over or cut or (life_loss_ends and life_lost(info, left)):
                 break
         xy.append(info["xy"])
         room.append(info.get("room", 0))

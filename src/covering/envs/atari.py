@@ -66,6 +66,11 @@ class Game:
     colour: tuple[int, int, int]
     rows: tuple[int, int]
 
+    def field_rows(self, height: int = 84) -> slice:
+        """The playing field's rows in a frame resized to `height` rows (the score and the
+        lives left drawn outside it)."""
+        return slice(round(self.rows[0] * height / 210), round(self.rows[1] * height / 210))
+
     def screen_xy(self, ram: np.ndarray) -> tuple[float, float]:
         """The centre of the player's sprite in the game's frame, in pixels."""
         x, y = self.ram_xy(ram)

@@ -66,8 +66,11 @@ def atari_task(config: AtariRunConfig, seed: int, ctx) -> dict:
             discovered.eigenfunction.save(Path(ctx.directory) / "options" / f"option{i + 1}")
         ends = option_ends(config.game, discovered.option, config.discovery.trajectories, rng,
                            epsilon=config.discovery.epsilon,
-                           max_steps=config.discovery.max_option_steps)
-        walks = random_ends(config.game, ends.steps, rng)
+                           max_steps=config.discovery.max_option_steps,
+                           life_loss_ends=config.discovery.life_loss_ends,
+                           field_only=config.discovery.field_only)
+        walks = random_ends(config.game, ends.steps, rng,
+                            life_loss_ends=config.discovery.life_loss_ends)
         inside = ends.terminated
         ended_xy.append(ends.xy[inside])
         share = below_median_share(ends.xy[inside], ends.room[inside], reference.xy,
