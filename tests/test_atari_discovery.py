@@ -119,3 +119,31 @@ def test_bad_game_and_settings_get_one_line_errors():
         AtariDiscoveryConfig(k=101)
     with pytest.raises(ConfigError, match="options must be at least 1"):
         AtariRunConfig(options=0)
+
+
+def test_field_rows_cut_the_score_and_lives_off():
+    pytest.importorskip("ale_py")
+    from covering.atari_discovery import life_lost, view_rows
+    from covering.envs.atari import GAMES
+
+    # Montezuma's field starts below its lives and score (rows 45-210 of 210: 18-84 of 84)
+    assert GAMES["montezuma"].field_rows() == slice(18, 84)
+    assert GAMES["mspacman"].field_rows() == slice(0, 69)
+    assert view_rows("amidar", False) == slice(None)
+    assert life_lost({"lives": 2}, 3) and not life_lost({"lives": 3}, 3)
+
+
+def test_life_loss_ends_an_episode_of_random_play():
+    pytest.importorskip("ale_py")
+    from covering.atari_discovery import sample_atari
+
+    play = sample_atari("mspacman", 2, 600, np.random.default_rng(0), life_loss_ends=True,
+                        field_only=True)
+    ends = np.nonzero(~play.transitions.continues)[0]
+    assert play.transitions.obs.shape[1:] == (69, 84, 1)
+    # each episode ends at its first life lost, so the lives left never change within one
+    starts = np.r_[0, ends[:-1] + 1]
+    lost = [play.lives[s] > play.lives[e] for s, e in zip(starts, ends, strict=True)]
+    assert any(lost)   # random play in MsPacman loses a life within 600 steps
+    for s, e in zip(starts, ends, strict=True):
+        assert np.ptp(play.lives[s:e]) == 0
