@@ -80,7 +80,7 @@ def tiny_config(game: str = "amidar"):
     from covering.config.atari import AtariDiscoveryConfig, AtariRunConfig
 
     return AtariRunConfig(game=game, options=2,
-                          discovery=AtariDiscoveryConfig(episodes=1, steps=60, trajectories=3,
+                          discovery=AtariDiscoveryConfig(frames=60, steps=60, trajectories=3,
                                                          max_option_steps=15),
                           eigen=EigenConfig(hidden=(16,), train_steps=10, batch_size=16),
                           dqn=DQNConfig(hidden=(16,), batch_norm=False, train_steps=10))
@@ -137,7 +137,7 @@ def test_life_loss_ends_an_episode_of_random_play():
     pytest.importorskip("ale_py")
     from covering.atari_discovery import sample_atari
 
-    play = sample_atari("mspacman", 2, 600, np.random.default_rng(0), life_loss_ends=True,
+    play = sample_atari("mspacman", 600, 600, np.random.default_rng(0), life_loss_ends=True,
                         field_only=True)
     ends = np.nonzero(~play.transitions.continues)[0]
     assert play.transitions.obs.shape[1:] == (69, 84, 1)

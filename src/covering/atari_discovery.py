@@ -2,7 +2,7 @@
 the k-th percentile termination set, and a double-DQN option policy over f's trunk; then where
 each option terminates, against where random play goes.
 
-- `sample_atari`: episodes of the uniform random behaviour over the primitives and the options
+- `sample_atari`: frames of the uniform random behaviour over the primitives and the options
   so far, as single 84 x 84 frames (uint8, channels last: f's input), with the player's screen
   position after every step.
 - `TrunkDQNLearner`: the option policy. The paper's Q-network is f's network (two conv layers,
@@ -78,21 +78,23 @@ def option_action(option, current: np.ndarray, n_actions: int, epsilon: float,
     return int(option.policy(current[None])[0])
 
 
-def sample_atari(game: str, episodes: int, steps: int, rng: np.random.Generator, *,
+def sample_atari(game: str, frames: int, steps: int, rng: np.random.Generator, *,
                  options: tuple = (), max_option_steps: int = 300, epsilon: float = 0.05,
                  life_loss_ends: bool = False, field_only: bool = False,
                  progress: bool = False) -> AtariData:
-    """`episodes` episodes of at most `steps` agent steps of the uniform random behaviour:
-    at every decision a uniform choice among the primitive actions and the options that
-    initiate (each run until its termination set, its cap or the episode's end). With
-    `life_loss_ends` an episode ends at its first life lost; `field_only` cuts the frames to
-    the playing field (`view_rows`)."""
+    """`frames` agent steps of the uniform random behaviour, in episodes of at most `steps`
+    (the last cut at the budget): at every decision a uniform choice among the primitive
+    actions and the options that initiate (each run until its termination set, its cap or
+    the episode's end). With `life_loss_ends` an episode ends at its first life lost;
+    `field_only` cuts the frames to the playing field (`view_rows`)."""
+    if frames < 1 or steps < 1:
+        raise ValueError(f"frames and steps must be positive, got {frames} and {steps}")
     env = make_atari(game, frame_stack=1)
     rows = view_rows(game, field_only)
     n_actions = int(env.action_space.n)
     obs, actions, next_obs, continues, xy, room, lives, times = [], [], [], [], [], [], [], []
-    for _ in tqdm(range(episodes), desc=f"random play ({game})", unit="episode",
-                  disable=not progress):
+    bar = tqdm(total=frames, desc=f"random play ({game})", unit="frame", disable=not progress)
+    while len(obs) < frames:
         observation, info = env.reset(seed=int(rng.integers(2**31)))
         current, running, ran, left = frame(observation, rows), None, 0, int(info["lives"])
         for t in range(steps):
@@ -104,7 +106,7 @@ def sample_atari(game: str, episodes: int, steps: int, rng: np.random.Generator,
                 action = option_action(running, current, n_actions, epsilon, rng)
             observation, _, terminated, truncated, info = env.step(action)
             nxt = frame(observation, rows)
-            ended = (terminated or truncated or t == steps - 1
+            ended = (terminated or truncated or t == steps - 1 or len(obs) == frames - 1
                      or (life_loss_ends and life_lost(info, left)))
             obs.append(current)
             actions.append(action)
@@ -118,8 +120,10 @@ def sample_atari(game: str, episodes: int, steps: int, rng: np.random.Generator,
             if running is not None and (running.termination(nxt[None])[0]
                                         or ran >= max_option_steps):
                 running = None
+            bar.update()
             if ended:
                 break
+    bar.close()
     env.close()
     data = Transitions(np.array(obs), np.array(actions, dtype=np.int64), np.array(next_obs),
                        np.array(continues, dtype=bool))
@@ -218,7 +222,7 @@ def discover_atari_options(config, seed: int, *, log=None, progress: bool = Fals
     found, plays, stats = [], [], []
     for i in range(config.options):
         rng = np.random.default_rng([seed, 7, i])
-        play = sample_atari(config.game, discovery.episodes, discovery.steps, rng,
+        play = sample_atari(config.game, discovery.frames, discovery.steps, rng,
                             options=tuple(d.option for d in found),
                             max_option_steps=discovery.max_option_steps,
                             epsilon=discovery.epsilon, life_loss_ends=discovery.life_loss_ends,

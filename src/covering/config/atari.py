@@ -17,8 +17,9 @@ class AtariDiscoveryConfig:
     and a double-DQN option policy over f's convolutional trunk. The paper samples 200
     trajectories of 2000 steps; the defaults are sized to a 2-core CPU (docs/results/atari.md)."""
 
-    episodes: int = arg(24, "episodes of random play sampled before each option")
-    steps: int = arg(1000, "cap on an episode of random play, in agent steps (4 frames each)")
+    frames: int = arg(12000, "agent steps of random play sampled before each option (4 "
+                             "emulator frames each), in episodes of at most `steps`")
+    steps: int = arg(1000, "cap on an episode of random play, in agent steps")
     k: float = arg(4.0, "percentile of f below which an option terminates (0-100; the paper: 4)")
     option_reward: str = arg("pseudo", "reward of the option policies: pseudo (the paper's "
                                        "f(s) - f(s')) or goal (+1 on entering the set, targets "
@@ -35,8 +36,8 @@ class AtariDiscoveryConfig:
                                   "moves one way; DQN cut its frames to the playing area)")
 
     def __post_init__(self):
-        require(self.episodes > 0 and self.steps > 0,
-                f"episodes and steps must be positive, got {self.episodes} and {self.steps}")
+        require(self.frames > 0 and self.steps > 0,
+                f"frames and steps must be positive, got {self.frames} and {self.steps}")
         require_percentile(self.k)
         require_choice("option_reward", self.option_reward, OPTION_REWARDS)
         require(self.max_option_steps >= 1,
