@@ -28,12 +28,12 @@ class AtariDiscoveryConfig:
     trajectories: int = arg(50, "runs of each option from the start whose ends are plotted "
                                 "(the paper: 50)")
     epsilon: float = arg(0.05, "random actions while an option runs (the paper: 0.05)")
-    life_loss_ends: bool = arg(False, "a life lost ends an episode of random play and an "
-                                      "option's run (the lives left only ever count down, and "
-                                      "f otherwise follows them: docs/results/atari.md)")
-    field_only: bool = arg(False, "f and the option policy see the playing field alone, the "
-                                  "score and the lives left cut off (clocks random play only "
-                                  "moves one way; DQN cut its frames to the playing area)")
+    life_loss_ends: bool = arg(True, "a life lost ends an episode of random play and an "
+                                     "option's run (the lives left only ever count down, and "
+                                     "f otherwise follows them: docs/results/atari.md)")
+    field_only: bool = arg(True, "f and the option policy see the playing field alone, the "
+                                 "score and the lives left cut off (clocks random play only "
+                                 "moves one way; DQN cut its frames to the playing area)")
 
     def __post_init__(self):
         require(self.frames > 0 and self.steps > 0,
