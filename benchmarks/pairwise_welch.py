@@ -27,14 +27,25 @@ def seed_range(text: str) -> list[int]:
     return list(range(int(first), int(last or first) + 1))
 
 
-def per_seed(folder: Path, metric: str, seeds: set[int]) -> dict[str, dict[int, float]]:
-    """{agent label: {seed: metric}} over the finished runs (summary.json) in `folder`."""
+def per_seed(folder: Path, metric: str, seeds: set[int],
+             task: str | None = None) -> dict[str, dict[int, float]]:
+    """{agent label: {seed: metric}} over the finished runs (summary.json) in `folder`, of
+    `task` alone where given (a run's `task` label). A folder with runs of several tasks needs
+    `task`: otherwise one agent's seed would hold whichever task's run came last."""
     values: dict[str, dict[int, float]] = {}
+    tasks = set()
     for path in sorted(folder.glob("*/summary.json")):
         summary = json.loads(path.read_text())
+        labels = summary["labels"]
+        if task is not None and labels.get("task") != task:
+            continue
         if summary["seed"] in seeds and metric in summary.get("metrics", {}):
-            label = summary["labels"]["agent"]
-            values.setdefault(label, {})[summary["seed"]] = float(summary["metrics"][metric])
+            tasks.add(labels.get("task"))
+            values.setdefault(labels["agent"], {})[summary["seed"]] = float(
+                summary["metrics"][metric])
+    if len(tasks) > 1:
+        raise ValueError(f"{folder} holds runs of the tasks {sorted(map(str, tasks))}: pick "
+                         "one with --task")
     return values
 
 
@@ -46,11 +57,16 @@ def main() -> None:
     parser.add_argument("--seeds", type=seed_range, nargs="+", required=True,
                         help="seeds or ranges, e.g. 0-19")
     parser.add_argument("--metric", default="mean_return")
+    parser.add_argument("--task", help="the runs of this task alone (their `task` label), for "
+                                       "a folder that holds several")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     seeds = {s for block in args.seeds for s in block}
-    values = per_seed(args.folder, args.metric, seeds)
+    try:
+        values = per_seed(args.folder, args.metric, seeds, args.task)
+    except ValueError as err:
+        parser.error(str(err))
     missing = [f"{a} s{s}" for a in {*args.agents, *args.against} for s in sorted(seeds)
                if s not in values.get(a, {})]
     if missing:
@@ -70,7 +86,8 @@ def main() -> None:
         lines.append(f"| {agent} | {results[agent]['mean']:.3f} ± {results[agent]['std']:.3f} | "
                      + " | ".join(cells) + f" | {above} of {len(seeds)} |")
     report(args.out, args.json, results,
-           {"folder": str(args.folder), "metric": args.metric, "seeds": sorted(seeds)},
+           {"folder": str(args.folder), "metric": args.metric, "seeds": sorted(seeds),
+            "task": args.task},
            "\n".join(lines))
 
 
