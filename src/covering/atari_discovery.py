@@ -135,13 +135,17 @@ def sample_atari(game: str, frames: int, steps: int, rng: np.random.Generator, *
 
 class Trunk:
     """f's conv layers (frozen) as a feature map: frames (N, H, W, C) uint8 -> (N, F)
-    float32, with f's own input scaling."""
+    float32, with f's own input scaling. A copy of them runs in channels-last memory format,
+    1.36x faster than f's own (`benchmarks/atari_cnn_speed.py`)."""
 
     def __init__(self, eigenfunction, batch_size: int = 1024):
+        import copy
+
         net = eigenfunction.net
         if not net.is_image:
             raise ValueError("the trunk is f's conv layers: f must be learned from frames")
-        self.net, self.torso, self.batch_size = net, net.body[0], batch_size
+        self.net, self.batch_size = net, batch_size
+        self.torso = copy.deepcopy(net.body[0]).to(memory_format=torch.channels_last)
 
     def __call__(self, frames: np.ndarray) -> np.ndarray:
         out = []
