@@ -88,12 +88,11 @@ def tiny_config(game: str = "amidar"):
 
 def test_atari_run_end_to_end_is_deterministic(tmp_path):
     pytest.importorskip("ale_py")
-    from covering.experiments.atari import atari_figure, atari_task
+    from covering.experiments.atari import SUMMARY_PER_OPTION, atari_figure, atari_task
     from covering.experiments.registry import RunContext
     from covering.io import load_arrays
 
-    columns = ("option", "terminated_share", "below_median_share", "random_below_median",
-               "start_distance", "median_steps")
+    columns = ("option", *SUMMARY_PER_OPTION)
     runs = []
     for name in ("first", "second"):
         ctx = RunContext(columns, directory=tmp_path / name)

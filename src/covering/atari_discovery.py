@@ -9,8 +9,8 @@ each option terminates, against where random play goes.
   400 units, one output per action); here the option shares f's trained conv layers, frozen,
   and learns the 400 units and the outputs by offline double DQN on their features.
 - `discover_atari_options`: Algorithm 1 once per option.
-- `termination_points`: each option run from the start until it terminates, and random play
-  for as many steps, the ends of both (the paper's Figure 4h-j).
+- `option_ends`, `random_ends`: each option run from the start until it terminates, and random
+  play for as many steps, the ends of both (the paper's Figure 4h-j).
 - `below_median_share`, `separation`: the numbers that say whether the options go where random
   play does not, and to different places.
 """
@@ -163,7 +163,11 @@ class TrunkPolicy:
 
     trunk: Trunk
     head: object    # covering.learners.dqn.NetworkGreedyPolicy over the features
-    info: dict
+
+    @property
+    def info(self) -> dict:
+        """How the fit went, for logs (the head's)."""
+        return self.head.info
 
     def __call__(self, frames: np.ndarray) -> np.ndarray:
         return self.head(self.trunk(frames))
@@ -190,7 +194,7 @@ class TrunkDQNLearner:
         head = DQNPolicyLearner(self.n_actions, (0.0,) * width, (top,) * width, self.config,
                                 self.bounds).fit(
             data._replace(obs=features, next_obs=next_features), reward, terminal, rng)
-        return TrunkPolicy(self.trunk, head, head.info)
+        return TrunkPolicy(self.trunk, head)
 
 
 def atari_option(data: AtariData, n_actions: int, discovery, eigen, dqn,
@@ -222,7 +226,9 @@ def discover_atari_options(config, seed: int, *, log=None, progress: bool = Fals
     the `DiscoveredOption`s, the random play each was learned from, and f's training
     statistics."""
     discovery = config.discovery
-    n_actions = int(make_atari(config.game, frame_stack=1).action_space.n)
+    env = make_atari(config.game, frame_stack=1)
+    n_actions = int(env.action_space.n)
+    env.close()
     found, plays, stats = [], [], []
     for i in range(config.options):
         rng = np.random.default_rng([seed, 7, i])

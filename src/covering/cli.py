@@ -258,7 +258,7 @@ def run_atari(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from covering.config.atari import ATARI_DQN, ATARI_EIGEN, AtariDiscoveryConfig, AtariRunConfig
-    from covering.experiments.atari import atari_figure, atari_task
+    from covering.experiments.atari import SUMMARY_PER_OPTION, atari_figure, atari_task
     from covering.experiments.registry import RunContext
     from covering.io import atomic_write_json
 
@@ -267,8 +267,7 @@ def run_atari(args: argparse.Namespace) -> int:
                             eigen=build(EigenConfig, args, ATARI_EIGEN),
                             dqn=build(DQNConfig, args, ATARI_DQN))
     out = Path(args.out)
-    ctx = RunContext(("option", "terminated_share", "below_median_share", "random_below_median",
-                      "start_distance", "median_steps"), log_handle=sys.stderr, directory=out)
+    ctx = RunContext(("option", *SUMMARY_PER_OPTION), log_handle=sys.stderr, directory=out)
     summary = atari_task(config, args.seed, ctx)
     atomic_write_json(out / "config.json", {"config": to_dict(config), "seed": args.seed})
     atomic_write_json(out / "summary.json", summary)

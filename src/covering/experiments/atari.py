@@ -59,9 +59,11 @@ def atari_task(config: AtariRunConfig, seed: int, ctx) -> dict:
     ended_xy = []
     rng = np.random.default_rng([seed, 13])
     for i, (discovered, play) in enumerate(zip(found, plays, strict=True)):
-        summary.update({f"option{i + 1}_{k}": v for k, v in
-                        f_diagnostics(discovered, play, config.discovery.max_option_steps).items()})
-        arrays.update(f_arrays(discovered, play, i))
+        f = discovered.eigenfunction(play.transitions.next_obs)   # oriented: the set is f < beta'
+        summary.update({f"option{i + 1}_{k}": v for k, v in f_diagnostics(
+            f, discovered.option.threshold, play, config.discovery.max_option_steps).items()})
+        arrays.update({f"data_{i}_f": f.astype(np.float32), f"data_{i}_xy": play.xy,
+                       f"data_{i}_t": play.t, f"data_{i}_lives": play.lives})
         if ctx.directory is not None:
             discovered.eigenfunction.save(Path(ctx.directory) / "options" / f"option{i + 1}")
         ends = option_ends(config.game, discovered.option, config.discovery.trajectories, rng,
@@ -101,24 +103,15 @@ def atari_task(config: AtariRunConfig, seed: int, ctx) -> dict:
     return summary
 
 
-def f_arrays(discovered, play, index: int) -> dict:
-    """What f is over the frames it was learned from, for the diagnostics after a run: f
-    (oriented: the set is f < threshold), with each frame's screen position (after the step),
-    episode step and lives."""
-    f = discovered.eigenfunction(play.transitions.next_obs)
-    return {f"data_{index}_f": f.astype(np.float32), f"data_{index}_xy": play.xy,
-            f"data_{index}_t": play.t, f"data_{index}_lives": play.lives}
-
-
-def f_diagnostics(discovered, play, max_option_steps: int) -> dict:
-    """Whether f follows the game's clock rather than the player: its rank correlation over
-    the data with the episode's step, the lives left and the player's x and y; and of the
+def f_diagnostics(f: np.ndarray, threshold: float, play, max_option_steps: int) -> dict:
+    """Whether f follows the game's clock rather than the player: the rank correlation of f
+    (its values over the frames of `play` after each step, oriented so that the set is f <
+    `threshold`) with the episode's step, the lives left and the player's x and y; and of the
     termination set's frames, the share later in their episode than an option run may last
     (from the start such frames lie out of an option's reach)."""
     from scipy.stats import spearmanr
 
-    f = discovered.eigenfunction(play.transitions.next_obs)
-    in_set = f < discovered.option.threshold
+    in_set = f < threshold
 
     def rank(values) -> float | None:
         values = np.asarray(values, dtype=np.float64)
