@@ -105,7 +105,32 @@ def test_atari_run_end_to_end_is_deterministic(tmp_path):
     for name, array in arrays.items():
         np.testing.assert_array_equal(array, again[name])
     assert arrays["frame"].shape == (210, 160, 3)
+    assert (tmp_path / "first" / "options" / "options.json").is_file()
     assert atari_figure({"amidar": tmp_path / "first"}, tmp_path / "fig.png").stat().st_size > 0
+
+
+def test_saved_options_load_back_acting_alike(tmp_path):
+    """Saved and loaded back, the options hold their thresholds and pick the same actions and
+    terminations as the run's own on its frames; another game's id is refused."""
+    pytest.importorskip("ale_py")
+    from covering.atari_discovery import discover_atari_options
+    from covering.experiments.atari import save_atari_options
+    from covering.io import CheckpointError
+    from covering.saved_options import load_discovered
+
+    config = tiny_config()
+    found, plays, _ = discover_atari_options(config, 3)
+    save_atari_options(tmp_path, found, config)
+    loaded, meta = load_discovered(tmp_path, env="covering/Amidar-v0")
+    assert meta["game"] == "amidar" and meta["policy"]["learner"] == "trunk-dqn"
+    frames = np.concatenate([p.transitions.obs for p in plays])
+    for ran, back in zip(found, loaded, strict=True):
+        assert back.option.threshold == ran.option.threshold
+        np.testing.assert_array_equal(back.option.policy(frames), ran.option.policy(frames))
+        np.testing.assert_array_equal(back.option.termination(frames),
+                                      ran.option.termination(frames))
+    with pytest.raises(CheckpointError, match="not 'covering/MsPacman-v0'"):
+        load_discovered(tmp_path, env="covering/MsPacman-v0")
 
 
 def test_bad_game_and_settings_get_one_line_errors():

@@ -5,7 +5,8 @@
                                      option its threshold, k, duration cap and dataset size
     DIR/option-<i>/eigenfunction.*   f, oriented (safetensors weights + JSON)
     DIR/option-<i>/policy.safetensors  the option policy: linear Q weights, the Q table of a
-                                     grid of cells, or a DDPG actor (`policy_kind`)
+                                     grid of cells, a DDPG actor, or the Q-network over f's
+                                     conv trunk of an Atari option (`policy_kind`)
 
 Loading checks the format, the package version and the environment, so options are never
 silently used where they were not made. Nothing is unpickled.
@@ -19,12 +20,13 @@ import numpy as np
 import torch
 
 import covering
-from covering.config import DDPGConfig, QConfig, from_dict, to_dict
+from covering.config import DDPGConfig, DQNConfig, QConfig, from_dict, to_dict
 from covering.eigenfunction import Eigenfunction
 from covering.features import FourierBasis
 from covering.io import CheckpointError, atomic_write_json, load_tensors, read_json, save_tensors
 from covering.learners.aggregated_q import CellGreedyPolicy, GridCells
 from covering.learners.ddpg import DDPG, ActorPolicy
+from covering.learners.dqn import DoubleDQN, NetworkGreedyPolicy
 from covering.learners.qlearning import LinearGreedyPolicy, LinearQ
 from covering.options import DiscoveredOption, threshold_option
 
@@ -57,6 +59,12 @@ def save_options(directory: str | Path, found, *, env: str, basis: FourierBasis 
 
 def policy_tensors(policy) -> tuple[str, dict[str, torch.Tensor], dict]:
     """An option policy as its kind, its tensors and what else rebuilds it (JSON)."""
+    from covering.atari_discovery import TrunkPolicy
+
+    if isinstance(policy, TrunkPolicy):   # the trunk is f's, saved beside it
+        dqn = policy.head.dqn
+        return "trunk-dqn", dict(dqn.online.state_dict()), {
+            "dqn": to_dict(dqn.config), "features": dqn.obs_dim, "n_actions": dqn.n_actions}
     if isinstance(policy, ActorPolicy):
         ddpg = policy.ddpg
         low, high = (b.tolist() for b in ddpg.action_bounds)
@@ -72,9 +80,24 @@ def policy_tensors(policy) -> tuple[str, dict[str, torch.Tensor], dict]:
 
 
 def load_policy(entry: dict, tensors: dict[str, torch.Tensor], basis: FourierBasis | None,
-                gamma: float):
-    """The policy `policy_tensors` wrote (options saved before kinds existed are linear)."""
+                gamma: float, f: Eigenfunction | None = None):
+    """The policy `policy_tensors` wrote (options saved before kinds existed are linear), for
+    the option whose eigenfunction is `f`."""
     kind = entry.get("policy_kind", "linear")
+    if kind == "trunk-dqn":
+        if f is None:
+            raise ValueError("an Atari option policy runs over f's conv trunk: give its f")
+        from covering.atari_discovery import Trunk, TrunkPolicy
+
+        width = int(entry["features"])
+        dqn = DoubleDQN(width, int(entry["n_actions"]), from_dict(DQNConfig, entry["dqn"]),
+                        obs_low=np.zeros(width), obs_high=np.ones(width),
+                        generator=torch.Generator().manual_seed(0))
+        try:
+            dqn.online.load_state_dict(tensors)
+        except RuntimeError as err:
+            raise ValueError(str(err).splitlines()[0]) from None
+        return TrunkPolicy(Trunk(f), NetworkGreedyPolicy(dqn))
     if kind == "ddpg-actor":
         dim = int(entry["obs_dim"])
         ddpg = DDPG(-np.ones(dim), np.ones(dim), np.asarray(entry["action_low"]),
@@ -125,7 +148,7 @@ def load_discovered(directory: str | Path, *, env: str) -> tuple[list[Discovered
         for i, entry in enumerate(meta["options"]):
             f = Eigenfunction.load(directory / f"option-{i}")
             policy = load_policy(entry, load_tensors(directory / f"option-{i}" /
-                                                     "policy.safetensors"), basis, gamma)
+                                                     "policy.safetensors"), basis, gamma, f=f)
             cap = entry["max_steps"]
             option = threshold_option(f, float(entry["threshold"]), policy,
                                       k=float(entry["k"]), inclusive=bool(entry["inclusive"]),

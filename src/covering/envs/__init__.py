@@ -42,8 +42,10 @@ def register_envs() -> None:
 
     # Atari (covering.envs.atari, needs ale-py): ALE v5 with DQN's preprocessing and the
     # player's position in `info`.
-    for env_id, game in (("covering/MontezumaRevenge-v0", "montezuma"),
-                         ("covering/MsPacman-v0", "mspacman"), ("covering/Amidar-v0", "amidar")):
+    from covering.envs.atari import GAMES, atari_env_id
+
+    for game in GAMES:
+        env_id = atari_env_id(game)
         if env_id not in registry:
             register(id=env_id, entry_point="covering.envs.atari:make_atari",
                      kwargs={"game": game})

@@ -94,6 +94,11 @@ def game(name: str) -> Game:
     return GAMES[name]
 
 
+def atari_env_id(name: str) -> str:
+    """The Gymnasium id `make_atari(name)` is registered under, e.g. covering/Amidar-v0."""
+    return f"covering/{game(name).ale_name}-v0"
+
+
 def ale_env(name: str, **kwargs) -> gym.Env:
     """The raw ALE v5 environment of game `name`, with one-line errors where ale-py or the
     game's ROM is missing."""

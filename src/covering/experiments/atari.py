@@ -46,6 +46,8 @@ def atari_task(config: AtariRunConfig, seed: int, ctx) -> dict:
     started = time.perf_counter()
     found, plays, stats = discover_atari_options(config, seed, log=ctx.log)
     discovery_seconds = time.perf_counter() - started
+    if ctx.directory is not None:
+        save_atari_options(Path(ctx.directory) / "options", found, config)
     reference = plays[0]           # random play over the primitives alone
     starts = reference.xy[np.r_[0, np.nonzero(~reference.transitions.continues)[0][:-1] + 1]]
     start = starts.mean(axis=0)
@@ -64,8 +66,6 @@ def atari_task(config: AtariRunConfig, seed: int, ctx) -> dict:
             f, discovered.option.threshold, play, config.discovery.max_option_steps).items()})
         arrays.update({f"data_{i}_f": f.astype(np.float32), f"data_{i}_xy": play.xy,
                        f"data_{i}_t": play.t, f"data_{i}_lives": play.lives})
-        if ctx.directory is not None:
-            discovered.eigenfunction.save(Path(ctx.directory) / "options" / f"option{i + 1}")
         ends = option_ends(config.game, discovered.option, config.discovery.trajectories, rng,
                            epsilon=config.discovery.epsilon,
                            max_steps=config.discovery.max_option_steps,
@@ -101,6 +101,20 @@ def atari_task(config: AtariRunConfig, seed: int, ctx) -> dict:
     summary["discovery_seconds"] = discovery_seconds
     summary["seconds"] = time.perf_counter() - started
     return summary
+
+
+def save_atari_options(directory: Path, found, config: AtariRunConfig) -> None:
+    """The options as `covering.saved_options` keeps them (f and the Q-network over its trunk,
+    safetensors and JSON), for the game's environment; `load_discovered(directory,
+    env=atari_env_id(game))` reads them back."""
+    from covering.config import to_dict
+    from covering.envs.atari import atari_env_id
+    from covering.saved_options import save_options
+
+    save_options(directory, found, env=atari_env_id(config.game), basis=None,
+                 policy={"learner": "trunk-dqn", "reward": config.discovery.option_reward,
+                         "gamma": config.dqn.gamma, "dqn": to_dict(config.dqn)},
+                 extra={"game": config.game, "field_only": config.discovery.field_only})
 
 
 def f_diagnostics(f: np.ndarray, threshold: float, play, max_option_steps: int) -> dict:
