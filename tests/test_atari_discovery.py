@@ -36,6 +36,14 @@ def test_below_median_share_by_hand():
     assert below_median_share(points[:0], rooms[:0], play, rooms) is None
 
 
+def test_pooled_share_weights_each_option_by_its_terminations():
+    from covering.experiments.atari import pooled_share
+
+    # 50 terminations all below, 3 with a third below, one option that never terminated
+    assert pooled_share([1.0, 1 / 3, None], [50, 3, 0]) == pytest.approx(51 / 53)
+    assert pooled_share([None, None], [0, 0]) is None
+
+
 def test_separation_by_hand():
     left = np.array([[0.0, 0.0], [2.0, 0.0]])       # centroid (1, 0), distances 1, 1
     right = np.array([[10.0, 0.0], [10.0, 2.0]])    # centroid (10, 1), distances 1, 1

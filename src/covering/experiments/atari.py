@@ -185,19 +185,30 @@ def atari_figure(run_dirs: dict[str, Path], path: Path) -> Path:
 TARGET_SHARE = 0.6   # issue 13: 60% of terminations where random play is below its median
 
 
+def pooled_share(shares: list[float | None], counts: list[int]) -> float | None:
+    """The share of all terminations below random play's median density, from each group's
+    share and its number of terminations (a group without terminations has no share). None
+    without terminations."""
+    pairs = [(s, n) for s, n in zip(shares, counts, strict=True) if n > 0 and s is not None]
+    total = sum(n for _, n in pairs)
+    return sum(s * n for s, n in pairs) / total if total else None
+
+
 def atari_table(root) -> str:
     """Per game and option, means over the sweep's seeds (and each seed's value): the runs
     that terminated, the share of their ends below random play's median density (random
     play's ends at the same step counts beside it), and their distance from the start; per
-    game, the separation of the options' termination centroids against their spread; then
-    the number of games that meet the 60% target."""
+    game, that share pooled over all of its terminations (each seed's, and all seeds'), and
+    the separation of the options' termination centroids against their spread; then the
+    number of games that meet the 60% target on the pooled share."""
     from covering.experiments.report import load_results
+    from covering.io import read_json
 
-    runs = load_results(root).runs
+    runs = sorted(load_results(root).runs, key=lambda r: r["seed"])
     games = sorted({r["metrics"]["game"] for r in runs})
 
     def values(game: str, name: str) -> list[float]:
-        return [r["metrics"][name] for r in sorted(runs, key=lambda r: r["seed"])
+        return [r["metrics"][name] for r in runs
                 if r["metrics"]["game"] == game and r["metrics"].get(name) is not None]
 
     def cell(vals: list[float], fmt: str = ".2f") -> str:
@@ -206,25 +217,36 @@ def atari_table(root) -> str:
         each = ", ".join(f"{v:{fmt}}" for v in vals)
         return f"{np.mean(vals):{fmt}} ({each})" if len(vals) > 1 else each
 
+    def pooled(run: dict) -> tuple[list, list]:
+        """A run's per-option shares and numbers of terminations."""
+        trajectories = read_json(run["dir"] / "config.json")["config"]["discovery"][
+            "trajectories"]
+        m, options = run["metrics"], range(1, len(run["metrics"]["terminated_share"]) + 1)
+        return ([m.get(f"option{i}_below_median_share") for i in options],
+                [round(m[f"option{i}_terminated_share"] * trajectories) for i in options])
+
     lines = ["| game | option | terminated | below median: option ends | below median: random "
              "play, same steps | distance from the start (px) |", "|---|---:|---:|---:|---:|---:|"]
-    met = 0
     for game in games:
-        shares = []
         for i in (1, 2, 3):
-            below = values(game, f"option{i}_below_median_share")
             if not values(game, f"option{i}_terminated_share"):
                 continue
-            shares += below
             lines.append(f"| {game} | {i} | {cell(values(game, f'option{i}_terminated_share'))} "
-                         f"| {cell(below)} | {cell(values(game, f'option{i}_random_below_median'))}"
+                         f"| {cell(values(game, f'option{i}_below_median_share'))} "
+                         f"| {cell(values(game, f'option{i}_random_below_median'))}"
                          f" | {cell(values(game, f'option{i}_start_distance'), '.0f')} |")
-        met += bool(shares) and float(np.mean(shares)) >= TARGET_SHARE
-    lines += ["", "| game | centroid distance / spread of the options' terminations |",
-              "|---|---:|"]
-    lines += [f"| {game} | {cell(values(game, 'separation_ratio'))} |" for game in games]
-    lines += ["", f"Games whose option ends fall below random play's median density in at least "
-                  f"{TARGET_SHARE:.0%} of cases (mean over options and seeds): {met} of "
+    lines += ["", "| game | terminations below median, pooled: all seeds (each seed) "
+                  "| centroid distance / spread of the options' terminations |", "|---|---:|---:|"]
+    met = 0
+    for game in games:
+        per_run = [pooled(r) for r in runs if r["metrics"]["game"] == game]
+        everything = pooled_share(*(sum(column, []) for column in zip(*per_run, strict=True)))
+        each = ", ".join("-" if (v := pooled_share(*p)) is None else f"{v:.2f}" for p in per_run)
+        met += everything is not None and everything >= TARGET_SHARE
+        lines.append(f"| {game} | {'-' if everything is None else f'{everything:.2f}'} ({each}) "
+                     f"| {cell(values(game, 'separation_ratio'))} |")
+    lines += ["", f"Games where at least {TARGET_SHARE:.0%} of the options' terminations (pooled "
+                  f"over options and seeds) fall below random play's median density: {met} of "
                   f"{len(games)}."]
     return "\n".join(lines)
 
