@@ -182,23 +182,29 @@ class HierarchicalAgent:
 
 
 def run_option(env, option: Option, obs: np.ndarray, gamma: float,
-               rng: np.random.Generator | None = None):
+               rng: np.random.Generator | None = None, *, cap: int | None = None,
+               on_step: Callable | None = None):
     """Run `option` from obs until its termination set, its duration cap
-    (`option.max_steps`), a chance stop (`option.stop_probability`, drawn from `rng`), the
-    goal or the time limit.
+    (`option.max_steps`, or `cap` where that is shorter), a chance stop
+    (`option.stop_probability`, drawn from `rng`), the goal or the time limit. `on_step` is
+    called after each primitive step with (obs, action, reward, next_obs, terminated,
+    truncated, info).
 
     Returns (next_obs, discounted return, undiscounted return, tau, terminated, truncated,
     reached the termination set). A chance stop counts as reaching it: the option ended as
     its beta says."""
     discounted, total, tau = 0.0, 0.0, 0
-    cap = option.max_steps or np.inf
+    cap = min((c for c in (option.max_steps, cap) if c is not None), default=np.inf)
     chance = option.stop_probability
     if chance > 0 and rng is None:
         raise ValueError("this option stops by chance: pass rng= to run_option")
     while True:
         action = option.policy(obs[None])[0]
-        obs, reward, terminated, truncated, _ = env.step(
-            action.item() if np.ndim(action) == 0 else action)   # an id, or a vector
+        action = action.item() if np.ndim(action) == 0 else action   # an id, or a vector
+        next_obs, reward, terminated, truncated, info = env.step(action)
+        if on_step is not None:
+            on_step(obs, action, reward, next_obs, terminated, truncated, info)
+        obs = next_obs
         discounted += gamma**tau * reward
         total += reward
         tau += 1

@@ -1,0 +1,152 @@
+"""Options for any agent: `OptionsWrapper` turns an environment and a set of options into an
+environment whose actions are the primitive actions followed by the options.
+
+    wrapped = OptionsWrapper(env, options)            # Discrete(n_primitives + n_options)
+    obs, reward, terminated, truncated, info = wrapped.step(n_primitives + 1)   # option 1
+
+Choosing an option runs its policy, one primitive step at a time, until it reaches its
+termination set, its duration cap (the option's own `max_steps`, or `max_option_steps`), a
+chance stop (`Option.stop_probability`, DIAYN's skills) or the end of the episode. The step
+then returns the discounted sum of the rewards on the way, sum_t gamma^t r_t, and `info` says
+what happened, so an SMDP learner can discount by gamma^k and an intra-option learner can use
+every primitive step:
+
+    option          the option's index (0-based), or None for a primitive action
+    option_steps    k, the primitive steps taken
+    discount        gamma^k
+    option_reached  whether the option ended as its beta says (set, or chance stop)
+    transitions     the primitive steps, as arrays: obs, action, reward, next_obs,
+                    terminated, truncated (with `record_transitions=True`, the default)
+
+`terminated` and `truncated` are the inner environment's, kept apart. An option chosen where
+its initiation set does not hold the observation is an error (`unavailable="error"`), or, with
+`unavailable="step"`, runs one primitive step of its policy and ends (a documented fallback
+for agents that cannot mask actions); `action_masks()` gives the available actions, the
+convention of masked agents such as sb3-contrib's MaskablePPO.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import gymnasium as gym
+import numpy as np
+
+from covering.agent import run_option
+from covering.options import Option
+
+UNAVAILABLE = ("error", "step")
+
+
+class OptionsWrapper(gym.Wrapper):
+    """`env` with `options` appended to its actions (module docstring).
+
+    `primitives=False` leaves the options alone as actions, which an environment with
+    continuous actions needs (its primitives are not a finite set). `gamma` discounts the
+    rewards within an option; `seed` seeds the generator of chance stops (and `reset(seed=)`
+    reseeds it)."""
+
+    def __init__(self, env: gym.Env, options: Sequence[Option], *, gamma: float = 0.99,
+                 primitives: bool = True, max_option_steps: int | None = None,
+                 unavailable: str = "error", record_transitions: bool = True,
+                 seed: int | None = None):
+        super().__init__(env)
+        options = tuple(options)
+        if not all(isinstance(o, Option) for o in options):
+            raise TypeError("options must be covering Options: load them with "
+                            "covering.load_options(DIR, env=...) or covering.discover(env)")
+        if not 0 <= gamma <= 1:
+            raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+        if unavailable not in UNAVAILABLE:
+            raise ValueError(f"unavailable must be one of {', '.join(UNAVAILABLE)}, got "
+                             f"{unavailable!r}")
+        if max_option_steps is not None and max_option_steps < 1:
+            raise ValueError(f"max_option_steps must be at least 1 (or None), got "
+                             f"{max_option_steps}")
+        inner = env.action_space
+        if primitives and not isinstance(inner, gym.spaces.Discrete):
+            raise ValueError(f"the primitives of a {type(inner).__name__} action space are not "
+                             "a finite set: pass primitives=False to act through options alone")
+        if not options and not primitives:
+            raise ValueError("no actions left: give at least one option, or keep the primitives")
+        self.options, self.gamma = options, float(gamma)
+        self.n_primitives = int(inner.n) if primitives else 0
+        self.primitive_start = int(getattr(inner, "start", 0)) if primitives else 0
+        self.max_option_steps, self.unavailable = max_option_steps, unavailable
+        self.record_transitions = record_transitions
+        self.action_space = gym.spaces.Discrete(self.n_primitives + len(options))
+        self._rng = np.random.default_rng(seed)
+        self._obs = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self._obs, info = self.env.reset(seed=seed, options=options)
+        return self._obs, info
+
+    def action_masks(self) -> np.ndarray:
+        """Which actions the current observation allows: every primitive, and the options
+        whose initiation set holds it."""
+        if self._obs is None:
+            raise RuntimeError("call reset() before action_masks()")
+        batch = np.asarray(self._obs)[None]
+        return np.array([True] * self.n_primitives
+                        + [bool(o.initiation(batch)[0]) for o in self.options])
+
+    def step(self, action):
+        if self._obs is None:
+            raise RuntimeError("call reset() before step()")
+        action = self._action_index(action)
+        if action < self.n_primitives:
+            return self._primitive(action + self.primitive_start)
+        return self._run_option(action - self.n_primitives)
+
+    def _action_index(self, action) -> int:
+        index = int(np.asarray(action).item()) if np.ndim(action) == 0 else None
+        if index is None or not self.action_space.contains(index):
+            raise ValueError(
+                f"action {action!r} is not one of this wrapper's {self.action_space.n}: "
+                + (f"0-{self.n_primitives - 1} are the primitives, " if self.n_primitives else "")
+                + f"{self.n_primitives}-{self.action_space.n - 1} the options")
+        return index
+
+    def _primitive(self, action: int):
+        obs = self._obs
+        self._obs, reward, terminated, truncated, info = self.env.step(action)
+        info = dict(info, option=None, option_steps=1, discount=self.gamma,
+                    option_reached=False)
+        if self.record_transitions:
+            info["transitions"] = transitions([obs], [action], [reward], [self._obs],
+                                              [terminated], [truncated])
+        return self._obs, reward, terminated, truncated, info
+
+    def _run_option(self, index: int):
+        option = self.options[index]
+        outside = not option.initiation(np.asarray(self._obs)[None])[0]
+        if outside and self.unavailable == "error":
+            raise ValueError(f"option {index} (action {self.n_primitives + index}) cannot start "
+                             "here: its initiation set does not hold this observation (mask "
+                             "it with action_masks(), or pass unavailable='step')")
+        steps, last = [], {}
+
+        def on_step(obs, action, reward, next_obs, terminated, truncated, info):
+            if self.record_transitions:
+                steps.append((obs, action, reward, next_obs, terminated, truncated))
+            last["info"] = info
+
+        self._obs, discounted, _, tau, terminated, truncated, reached = run_option(
+            self.env, option, np.asarray(self._obs), self.gamma, self._rng,
+            cap=1 if outside else self.max_option_steps, on_step=on_step)
+        info = dict(last["info"], option=index, option_steps=tau, discount=self.gamma**tau,
+                    option_reached=reached)
+        if self.record_transitions:
+            info["transitions"] = transitions(*zip(*steps, strict=True))
+        return self._obs, discounted, terminated, truncated, info
+
+
+def transitions(obs, action, reward, next_obs, terminated, truncated) -> dict:
+    """An option's primitive steps as arrays, one row per step."""
+    return {"obs": np.asarray(obs), "action": np.asarray(action),
+            "reward": np.asarray(reward, dtype=np.float64), "next_obs": np.asarray(next_obs),
+            "terminated": np.asarray(terminated, dtype=bool),
+            "truncated": np.asarray(truncated, dtype=bool)}
