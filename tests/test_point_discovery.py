@@ -221,6 +221,7 @@ def test_discovered_point_options_are_cached_saved_and_refused_elsewhere(tmp_pat
     DDPG policy and f; saved options are refused by another task."""
     from covering.cache import DiscoveryCache
     from covering.config import DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.envs.point.env import PointEnv
     from covering.io import CheckpointError
     from covering.point_discovery import discover_point_options, point_env_name
     from covering.saved_options import load_options, save_options
@@ -243,7 +244,10 @@ def test_discovered_point_options_are_cached_saved_and_refused_elsewhere(tmp_pat
                                       two[0].option.termination(states))
     save_options(tmp_path / "saved", two, env=point_env_name("maze"), basis=None,
                  policy={"learner": "ddpg", "gamma": 0.99})
-    loaded, _ = load_options(tmp_path / "saved", env="PointMaze")
+    loaded = load_options(tmp_path / "saved", env="PointMaze")
     np.testing.assert_allclose(loaded[1].policy(states), two[1].option.policy(states), atol=1e-6)
     with pytest.raises(CheckpointError, match="holds options for 'PointMaze', not 'PointFall'"):
         load_options(tmp_path / "saved", env=point_env_name("fall"))
+    assert len(load_options(tmp_path / "saved", env=PointEnv("maze"))) == 2   # or the env
+    with pytest.raises(CheckpointError, match="not 'PointPush'"):
+        load_options(tmp_path / "saved", env=PointEnv("push"))

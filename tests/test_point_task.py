@@ -80,14 +80,15 @@ def test_a_maze_dco_run_saves_options_and_draws_figure_4e_g(tmp_path):
     them, and the experiment's option table gives the corridor distances."""
     from covering.experiments.experiment import option_table
     from covering.experiments.report import write_report
-    from covering.saved_options import load_options
+    from covering.saved_options import load_discovered
 
     out = tmp_path / "maze"
     sweep = Sweep(name="point-maze-tiny", task="point", seeds=(0,),
                   base=TINY | {"task": "maze"}, axes={"agent": AGENTS[2:]})
     assert run_sweep(sweep, out, backend="serial", progress=False).failed == {}
     run = load_results(out).runs[0]
-    options, meta = load_options(run["dir"] / "options", env="PointMaze")
+    found, meta = load_discovered(run["dir"] / "options", env="PointMaze")
+    options = tuple(d.option for d in found)
     assert len(options) == 2 and meta["policy"]["learner"] == "ddpg"
     walks = np.load(run["dir"] / "figure4" / "walks_with_first_option.npy")
     assert walks.shape == (10, TINY["discovery"]["steps"] + 1, 2)

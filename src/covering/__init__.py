@@ -13,4 +13,13 @@ pin_blas_kernels()   # before numpy loads: the same BLAS kernels on every x86-64
 from covering import envs as _envs  # noqa: E402,F401  (registers environments)
 from covering.wrappers import OptionsWrapper  # noqa: E402
 
-__all__ = ["OptionsWrapper", "__version__"]
+__all__ = ["OptionsWrapper", "__version__", "load_options"]
+
+
+def __getattr__(name: str):
+    """`load_options` on first use: it needs torch, which `import covering` does not load."""
+    if name == "load_options":
+        from covering.saved_options import load_options
+
+        return load_options
+    raise AttributeError(f"module 'covering' has no attribute {name!r}")

@@ -21,7 +21,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from covering.envs.gridmap import GridMap, parse_map
-from covering.envs.point.env import ACTION_HIGH, ACTION_LOW, PointEnv
+from covering.envs.point.env import ACTION_HIGH, ACTION_LOW, PointEnv, point_env_name
 from covering.envs.point.layouts import Layout
 from covering.envs.point.model import ROBOT_RADIUS
 from covering.types import Transitions
@@ -228,12 +228,6 @@ def option_learner(data: Transitions, discovery, ddpg):
                              tuple(ACTION_LOW), tuple(ACTION_HIGH), ddpg,
                              bounds=(0.0, 1.0) if discovery.option_reward == "goal" else None,
                              columns=columns)
-
-
-def point_env_name(task: str, observe_block: bool = False) -> str:
-    """The name saved options and cache entries carry: the task, and whether its observation
-    holds the block (which changes its shape)."""
-    return f"Point{task.capitalize()}" + ("+block" if observe_block else "")
 
 
 def point_policy_record(discovery, ddpg) -> dict:

@@ -122,15 +122,35 @@ def load_policy(entry: dict, tensors: dict[str, torch.Tensor], basis: FourierBas
                                       weights.numpy().astype(np.float64)))
 
 
-def load_options(directory: str | Path, *, env: str) -> tuple[tuple, dict]:
-    """The options saved in `directory` for environment `env`, and their metadata."""
-    found, meta = load_discovered(directory, env=env)
-    return tuple(d.option for d in found), meta
+def load_options(directory: str | Path, *, env) -> tuple:
+    """The options saved in `directory`, for environment `env` (its name or id, or the
+    environment itself), ready for `covering.OptionsWrapper` or an agent. The metadata comes
+    with `load_discovered`."""
+    found, _ = load_discovered(directory, env=env)
+    return tuple(d.option for d in found)
+
+
+def saved_env_name(env) -> str:
+    """The name options saved for `env` carry: `env` itself where it is a name or id;
+    otherwise the environment's own (`options_name`: Pinball's configuration, the point
+    task) or its registered id."""
+    if isinstance(env, str):
+        return env
+    inner = getattr(env, "unwrapped", env)
+    if hasattr(inner, "options_name"):
+        return inner.options_name
+    spec = getattr(env, "spec", None)
+    if spec is None:
+        raise ValueError(f"{env!r} has no registered id to match saved options with: make it "
+                         "with gymnasium.make, or pass env= the id its options were saved for")
+    return spec.id
 
 
 def load_discovered(directory: str | Path, *, env: str) -> tuple[list[DiscoveredOption], dict]:
-    """The `DiscoveredOption`s saved in `directory` (options with their f), and the metadata."""
+    """The `DiscoveredOption`s saved in `directory` (options with their f), and the metadata;
+    `env` as for `load_options`."""
     directory = Path(directory)
+    env = saved_env_name(env)
     meta = read_json(directory / "options.json")
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise CheckpointError(f"{directory} does not hold options saved by covering ({FORMAT}): "

@@ -44,7 +44,7 @@ def figure4(run_dir: str | Path, out_dir: str | Path) -> list[Path]:
 
     run_dir, out_dir = Path(run_dir), Path(out_dir)
     env = read_json(run_dir / "config.json")["config"]["env"]
-    options, _ = load_options(run_dir / "options", env=load_config(env).name)
+    options = load_options(run_dir / "options", env=load_config(env).name)
     summary = read_json(run_dir / "summary.json")["metrics"]
     n = len(options)
     fig = Figure(figsize=(3.2 * (2 + n), 3.4))

@@ -89,7 +89,7 @@ def point_figure4(run_dir: str | Path, out_dir: str | Path) -> list[Path]:
         raise ValueError(f"Figure 4e-g is drawn in PointMaze, and run {run_dir.name} is "
                          f"Point{config['task'].capitalize()}")
     layout = LAYOUTS["maze"]
-    options, _ = load_options(run_dir / "options", env=point_env_name("maze"))
+    options = load_options(run_dir / "options", env=point_env_name("maze"))
     summary = read_json(run_dir / "summary.json")["metrics"]
     without, mixed = _load(run_dir, "walks_without_options"), _load(run_dir,
                                                                     "walks_with_first_option")

@@ -198,6 +198,12 @@ class PinballEnv(gym.Env):
             self.render()
         return np.array(self._state, dtype=np.float64), reward, bool(terminated), False, {}
 
+    @property
+    def options_name(self) -> str:
+        """The environment name options saved for this configuration carry
+        (`covering.saved_options`)."""
+        return self.config.name
+
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None: pass render_mode="

@@ -40,6 +40,12 @@ ACTION_HIGH = np.array([1.0, 0.25])
 TWO_PI = 2 * math.pi
 
 
+def point_env_name(task: str, observe_block: bool = False) -> str:
+    """The name saved options and cache entries carry: the task, and whether its observation
+    holds the block (which changes its shape)."""
+    return f"Point{task.capitalize()}" + ("+block" if observe_block else "")
+
+
 class PointEnv(gym.Env):
     """One of HIRO's point tasks: `task` is "maze", "push" or "fall"."""
 
@@ -155,6 +161,11 @@ class PointEnv(gym.Env):
             raise ValueError(f"action {action.tolist()} is not in the action space "
                              "[-1, 1] x [-0.25, 0.25]: clip it to the space")
         return move, turn
+
+    @property
+    def options_name(self) -> str:
+        """The environment name options saved for this task carry (`covering.saved_options`)."""
+        return point_env_name(self.task, self.observe_block)
 
     def render(self):
         if self.render_mode != "rgb_array":
