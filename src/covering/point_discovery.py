@@ -24,57 +24,33 @@ from covering.envs.gridmap import GridMap, parse_map
 from covering.envs.point.env import ACTION_HIGH, ACTION_LOW, PointEnv, point_env_name
 from covering.envs.point.layouts import Layout
 from covering.envs.point.model import ROBOT_RADIUS
+from covering.gym_discovery import sample_env
 from covering.types import Transitions
 
 
 def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator, *,
                  options: tuple = (), starts: str = "fixed", observe_block: bool = False,
                  action_repeat: int = 1, progress: bool = False) -> Transitions:
-    """`episodes` episodes of `steps` steps of the uniform random behaviour in `task`: at
-    every decision a uniform choice among a primitive (one uniformly random action, held for
-    `action_repeat` steps) and each option whose initiation set holds the state (run until
-    its termination set or its cap). An episode that reaches the goal ends there. Actions are
-    (N, 2) floats, the primitive ones taken inside options too."""
-    if episodes < 1 or steps < 1:
-        raise ValueError(f"episodes and steps must be positive, got {episodes} and {steps}")
-    if action_repeat < 1:
-        raise ValueError(f"action_repeat must be at least 1, got {action_repeat}")
+    """`episodes` episodes of `steps` steps of the uniform random behaviour in `task`
+    (`covering.gym_discovery.sample_env`): at every decision a uniform choice among a
+    primitive (one uniformly random action, held for `action_repeat` steps) and each option
+    whose initiation set holds the state (run until its termination set or its cap). An
+    episode that reaches the goal ends there. `starts="uniform"` starts each episode at a
+    uniformly random free position. Actions are (N, 2) floats, the primitive ones taken
+    inside options too."""
     if starts not in ("fixed", "uniform"):
         raise ValueError(f"starts must be fixed or uniform, got {starts!r}")
     env = PointEnv(task, observe_block=observe_block)
-    low, high = ACTION_LOW, ACTION_HIGH
-    obs, actions, next_obs, continues = [], [], [], []
-    for _ in tqdm(range(episodes), desc=f"sample Point{task.capitalize()}", unit="episode",
-                  disable=not progress):
-        reset_options = None
-        if starts == "uniform":
-            reset_options = {"xy": env.layout.sample_free(rng, 1, margin=ROBOT_RADIUS + 0.05)[0]}
-        current, _ = env.reset(seed=int(rng.integers(2**31)), options=reset_options)
-        running, ran = None, 0   # the option being run, and its steps so far
-        held = 0                 # steps the primitive's action has left
-        for t in range(steps):
-            if running is None and held == 0:
-                choices = [None, *(o for o in options if o.initiation(current[None])[0])]
-                pick = int(rng.integers(len(choices))) if len(choices) > 1 else 0
-                running, ran = choices[pick], 0
-                if running is None:
-                    action, held = rng.uniform(low, high), action_repeat
-            if running is None:
-                held -= 1
-            else:
-                action = np.clip(running.policy(current[None])[0], low, high)
-            nxt, _, terminated, _, _ = env.step(action)
-            obs.append(current)
-            actions.append(action)
-            next_obs.append(nxt)
-            continues.append(not terminated and t < steps - 1)
-            current, ran = nxt, ran + 1
-            if running is not None and running.stops(nxt[None], ran, rng)[0]:
-                running = None
-            if terminated:
-                break
-    return Transitions(np.array(obs), np.array(actions), np.array(next_obs),
-                       np.array(continues, dtype=bool))
+
+    def uniform_start(rng: np.random.Generator) -> dict:
+        return {"xy": env.layout.sample_free(rng, 1, margin=ROBOT_RADIUS + 0.05)[0]}
+
+    return sample_env(env, episodes, steps, rng, options=options,
+                      primitive=lambda rng: rng.uniform(ACTION_LOW, ACTION_HIGH),
+                      action_repeat=action_repeat,
+                      reset_options=uniform_start if starts == "uniform" else None,
+                      clip=(ACTION_LOW, ACTION_HIGH), progress=progress,
+                      desc=f"sample Point{task.capitalize()}")
 
 
 def free_space_grid(layout: Layout, per_cell: int = 4) -> GridMap:

@@ -1,0 +1,90 @@
+"""Deep covering options on any Gymnasium environment (Algorithm 1, as in the paper's domains).
+
+Per option, in one loop (`discover_gym_options`):
+1. sample: episodes of the uniform random behaviour over the primitive actions and the options
+   found so far whose initiation set holds the observation (`sample_env`; each option runs
+   until its termination set, its duration cap or the episode's end);
+2. learn f on the sampled transitions (`covering.eigenfunction.train_eigenfunction`: an MLP
+   over a vector observation, the paper's CNN over an image);
+3. build the option (`covering.options.build_option`): the k-th percentile termination set, f
+   oriented away from the start, and the option policy learned off-policy, by double DQN
+   where the actions are discrete (over f's conv trunk for images) and by DDPG where they are
+   continuous;
+4. add it and repeat.
+
+Option i draws from its own generators (seed, 7, i) and (seed, 8, i), so one seed gives one
+set of options.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+from tqdm.auto import tqdm
+
+from covering.types import Transitions
+
+
+def uniform_primitive(space: gym.Space) -> Callable[[np.random.Generator], object]:
+    """A uniformly random primitive action of `space`, from the caller's generator: an id of a
+    Discrete space, a vector of a bounded Box."""
+    if isinstance(space, gym.spaces.Discrete):
+        n, start = int(space.n), int(space.start)
+        return lambda rng: start + int(rng.integers(n))
+    if isinstance(space, gym.spaces.Box) and space.is_bounded():
+        low, high = space.low.astype(np.float64), space.high.astype(np.float64)
+        return lambda rng: rng.uniform(low, high)
+    raise ValueError(f"the random behaviour needs a Discrete or a bounded Box action space, "
+                     f"got {space}")
+
+
+def sample_env(env: gym.Env, episodes: int, steps: int, rng: np.random.Generator, *,
+               options: tuple = (), primitive: Callable | None = None, action_repeat: int = 1,
+               reset_options: Callable | None = None, clip: tuple | None = None,
+               progress: bool = False, desc: str = "sample") -> Transitions:
+    """`episodes` episodes of at most `steps` steps of the uniform random behaviour in `env`:
+    at every decision a uniform choice among a primitive (`primitive(rng)`, held for
+    `action_repeat` steps; by default uniform over the action space) and each option whose
+    initiation set holds the observation (run until it stops: its set, its cap or a chance
+    stop). An episode that terminates or is truncated ends there. `reset_options(rng)` gives
+    each reset's options; `clip` = (low, high) bounds an option's continuous actions."""
+    if episodes < 1 or steps < 1:
+        raise ValueError(f"episodes and steps must be positive, got {episodes} and {steps}")
+    if action_repeat < 1:
+        raise ValueError(f"action_repeat must be at least 1, got {action_repeat}")
+    primitive = primitive or uniform_primitive(env.action_space)
+    obs, actions, next_obs, continues = [], [], [], []
+    for _ in tqdm(range(episodes), desc=desc, unit="episode", disable=not progress):
+        start = None if reset_options is None else reset_options(rng)
+        current, _ = env.reset(seed=int(rng.integers(2**31)), options=start)
+        current = np.asarray(current)
+        running, ran = None, 0   # the option being run, and its steps so far
+        held = 0                 # steps the primitive's action has left
+        for t in range(steps):
+            if running is None and held == 0:
+                choices = [None, *(o for o in options if o.initiation(current[None])[0])]
+                pick = int(rng.integers(len(choices))) if len(choices) > 1 else 0
+                running, ran = choices[pick], 0
+                if running is None:
+                    action, held = primitive(rng), action_repeat
+            if running is None:
+                held -= 1
+            else:
+                action = running.policy(current[None])[0]
+                action = np.clip(action, *clip) if clip is not None else action
+            nxt, _, terminated, truncated, _ = env.step(
+                np.asarray(action).item() if np.ndim(action) == 0 else action)
+            nxt = np.asarray(nxt)
+            obs.append(current)
+            actions.append(action)
+            next_obs.append(nxt)
+            continues.append(not (terminated or truncated) and t < steps - 1)
+            current, ran = nxt, ran + 1
+            if running is not None and running.stops(nxt[None], ran, rng)[0]:
+                running = None
+            if terminated or truncated:
+                break
+    return Transitions(np.array(obs), np.array(actions), np.array(next_obs),
+                       np.array(continues, dtype=bool))
