@@ -88,3 +88,75 @@ def sample_env(env: gym.Env, episodes: int, steps: int, rng: np.random.Generator
                 break
     return Transitions(np.array(obs), np.array(actions), np.array(next_obs),
                        np.array(continues, dtype=bool))
+
+
+def check_spaces(env: gym.Env) -> None:
+    """A one-line error unless `env` has what discovery supports: a Box observation, a vector
+    (D,) or an image (H, W, C), and a Discrete (from 0) or bounded Box action space."""
+    obs, act = env.observation_space, env.action_space
+    if not isinstance(obs, gym.spaces.Box) or len(obs.shape) not in (1, 3):
+        raise ValueError(f"discovery needs a Box observation, a vector (D,) or an image "
+                         f"(H, W, C); this environment observes {obs}")
+    discrete = isinstance(act, gym.spaces.Discrete) and int(act.start) == 0
+    if not (discrete or (isinstance(act, gym.spaces.Box) and act.is_bounded()
+                         and len(act.shape) == 1)):
+        raise ValueError(f"discovery needs a Discrete action space (from 0) or a bounded Box of "
+                         f"vectors; this environment acts in {act}")
+
+
+def option_learner(env: gym.Env, data: Transitions, f, config, dqn, ddpg):
+    """The option policy's off-policy learner: double DQN over discrete actions (over f's
+    conv trunk where f sees images, else over the observation scaled by the data's range),
+    DDPG over continuous ones; targets clipped to [0, 1] on the goal reward."""
+    from covering.atari_discovery import Trunk, TrunkDQNLearner
+    from covering.learners.ddpg import DDPGPolicyLearner
+    from covering.learners.dqn import DQNPolicyLearner
+
+    bounds = (0.0, 1.0) if config.option_reward == "goal" else None
+    space = env.action_space
+    if isinstance(space, gym.spaces.Discrete) and f.net.is_image:
+        return TrunkDQNLearner(Trunk(f), int(space.n), dqn, bounds)
+    if f.net.is_image:
+        raise ValueError("continuous actions from images are not supported: give the "
+                         "environment a vector observation, or discrete actions")
+    low, high = tuple(data.obs.min(axis=0)), tuple(data.obs.max(axis=0))
+    if isinstance(space, gym.spaces.Discrete):
+        return DQNPolicyLearner(int(space.n), low, high, dqn, bounds)
+    return DDPGPolicyLearner(low, high, tuple(space.low), tuple(space.high), ddpg,
+                             bounds=bounds)
+
+
+def discover_gym_options(env: gym.Env, n_options: int, *, config, eigen, dqn, ddpg,
+                         seed: int = 0, progress: bool = False, log=None) -> list:
+    """`n_options` options, one after another (the loop of the module docstring), option i
+    from its own generators (seed, 7, i) for sampling and f and (seed, 8, i) for its
+    policy. Returns `covering.options.DiscoveredOption`s."""
+    import time
+
+    from covering.eigenfunction import train_eigenfunction
+    from covering.options import DiscoveredOption, build_option, segment_starts
+
+    if n_options < 1:
+        raise ValueError(f"n_options must be at least 1, got {n_options}")
+    check_spaces(env)
+    found: list = []
+    for i in range(n_options):
+        started = time.perf_counter()
+        rng = np.random.default_rng([seed, 7, i])
+        data = sample_env(env, config.episodes, config.steps, rng,
+                          options=tuple(d.option for d in found), progress=progress,
+                          desc=f"sample for option {i + 1}")
+        f, stats = train_eigenfunction(data, eigen, seed=int(rng.integers(2**31)))
+        option, f = build_option(data, f, config.k, option_learner(env, data, f, config, dqn,
+                                                                   ddpg),
+                                 orient=config.orient, start_obs=data.obs[segment_starts(data)],
+                                 rng=np.random.default_rng([seed, 8, i]),
+                                 reward=config.option_reward,
+                                 max_steps=config.max_option_steps or None)
+        seconds = time.perf_counter() - started
+        found.append(DiscoveredOption(option, f, data.size, seconds))
+        if log is not None:
+            log(f"option {i + 1}: {data.size} transitions, f in {stats['seconds']:.1f} s, "
+                f"threshold {option.threshold:.4f}, policy {option.policy.info}, "
+                f"{seconds:.1f} s")
+    return found

@@ -5,8 +5,9 @@
                                      option its threshold, k, duration cap and dataset size
     DIR/option-<i>/eigenfunction.*   f, oriented (safetensors weights + JSON)
     DIR/option-<i>/policy.safetensors  the option policy: linear Q weights, the Q table of a
-                                     grid of cells, a DDPG actor, or the Q-network over f's
-                                     conv trunk of an Atari option (`policy_kind`)
+                                     grid of cells, a DDPG actor, a double DQN's Q-network,
+                                     or the Q-network over f's conv trunk of an option
+                                     learned from images (`policy_kind`)
 
 Loading checks the format, the package version and the environment, so options are never
 silently used where they were not made. Nothing is unpickled.
@@ -65,6 +66,10 @@ def policy_tensors(policy) -> tuple[str, dict[str, torch.Tensor], dict]:
         dqn = policy.head.dqn
         return "trunk-dqn", dict(dqn.online.state_dict()), {
             "dqn": to_dict(dqn.config), "features": dqn.obs_dim, "n_actions": dqn.n_actions}
+    if isinstance(policy, NetworkGreedyPolicy):
+        dqn = policy.dqn
+        return "dqn", dict(dqn.online.state_dict()), {
+            "dqn": to_dict(dqn.config), "obs_dim": dqn.obs_dim, "n_actions": dqn.n_actions}
     if isinstance(policy, ActorPolicy):
         ddpg = policy.ddpg
         low, high = (b.tolist() for b in ddpg.action_bounds)
@@ -84,12 +89,8 @@ def load_policy(entry: dict, tensors: dict[str, torch.Tensor], basis: FourierBas
     """The policy `policy_tensors` wrote (options saved before kinds existed are linear), for
     the option whose eigenfunction is `f`."""
     kind = entry.get("policy_kind", "linear")
-    if kind == "trunk-dqn":
-        if f is None:
-            raise ValueError("an Atari option policy runs over f's conv trunk: give its f")
-        from covering.atari_discovery import Trunk, TrunkPolicy
-
-        width = int(entry["features"])
+    if kind in ("dqn", "trunk-dqn"):
+        width = int(entry["features" if kind == "trunk-dqn" else "obs_dim"])
         dqn = DoubleDQN(width, int(entry["n_actions"]), from_dict(DQNConfig, entry["dqn"]),
                         obs_low=np.zeros(width), obs_high=np.ones(width),
                         generator=torch.Generator().manual_seed(0))
@@ -97,6 +98,12 @@ def load_policy(entry: dict, tensors: dict[str, torch.Tensor], basis: FourierBas
             dqn.online.load_state_dict(tensors)
         except RuntimeError as err:
             raise ValueError(str(err).splitlines()[0]) from None
+        if kind == "dqn":
+            return NetworkGreedyPolicy(dqn)
+        if f is None:
+            raise ValueError("an image option's policy runs over f's conv trunk: give its f")
+        from covering.atari_discovery import Trunk, TrunkPolicy
+
         return TrunkPolicy(Trunk(f), NetworkGreedyPolicy(dqn))
     if kind == "ddpg-actor":
         dim = int(entry["obs_dim"])
