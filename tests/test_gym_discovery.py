@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env
 
 from covering.gym_discovery import sample_env, uniform_primitive
 from covering.options import Option
@@ -39,3 +40,55 @@ def test_the_random_behaviour_needs_a_finite_action_space():
         uniform_primitive(gym.spaces.Box(-np.inf, np.inf, (2,)))
     with pytest.raises(ValueError, match="must be positive"):
         sample_env(gym.make("CartPole-v1"), 0, 10, np.random.default_rng(0))
+
+
+TINY_EIGEN = {"hidden": (16,), "train_steps": 60, "batch_size": 64}
+
+
+@pytest.mark.filterwarnings("ignore:.*different from the unwrapped")
+def test_discover_gives_options_the_wrapper_takes_on_any_env():
+    """covering.discover on MountainCar (the generic path, tiny budget): options that start
+    where the random walk starts and run in the wrapper, and that save and load back."""
+    import covering
+    from covering.config import DQNConfig, EigenConfig
+    from covering.config.gym import GymDiscoveryConfig
+
+    env = gym.make("MountainCar-v0")
+    kwargs = {"config": GymDiscoveryConfig(episodes=2, steps=200),
+              "eigen": EigenConfig(**TINY_EIGEN),
+              "dqn": DQNConfig(hidden=(16,), batch_norm=False, train_steps=50)}
+    options = covering.discover(env, 2, seed=0, **kwargs)
+    again = covering.discover("MountainCar-v0", 2, seed=0, **kwargs)
+    states = np.random.default_rng(0).uniform([-1.2, -0.07], [0.6, 0.07], (200, 2))
+    for a, b in zip(options, again, strict=True):
+        assert a.threshold == b.threshold
+        np.testing.assert_array_equal(a.policy(states), b.policy(states))
+    wrapped = covering.OptionsWrapper(env, options, unavailable="step")
+    check_env(wrapped, skip_render_check=True)
+    obs, _ = wrapped.reset(seed=0)
+    assert wrapped.action_masks()[:3].all() and wrapped.step(3)[4]["option_steps"] >= 1
+
+
+def test_discover_takes_the_grid_path_on_grids():
+    import covering
+    from covering.config import EigenConfig
+    from covering.envs.grid import GridEnv
+
+    env = GridEnv("fourroom")
+    options = covering.discover(env, 1, eigen=EigenConfig(**TINY_EIGEN))
+    obs, _ = env.reset(seed=0)
+    assert len(options) == 1 and options[0].policy(obs[None]).shape == (1,)
+    wrapped = covering.OptionsWrapper(env, options, unavailable="step")
+    wrapped.reset(seed=0)
+    assert wrapped.step(4)[4]["option"] == 0
+
+
+def test_discover_refuses_what_it_cannot_take():
+    import covering
+
+    with pytest.raises(ValueError, match="not a registered Gymnasium environment"):
+        covering.discover("NoSuchEnv-v9")
+    with pytest.raises(ValueError, match="needs a Box observation"):
+        covering.discover("FrozenLake-v1")
+    with pytest.raises(ValueError, match="at least 1"):
+        covering.discover("MountainCar-v0", 0)

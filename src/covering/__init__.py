@@ -13,11 +13,16 @@ pin_blas_kernels()   # before numpy loads: the same BLAS kernels on every x86-64
 from covering import envs as _envs  # noqa: E402,F401  (registers environments)
 from covering.wrappers import OptionsWrapper  # noqa: E402
 
-__all__ = ["OptionsWrapper", "__version__", "load_options"]
+__all__ = ["OptionsWrapper", "__version__", "discover", "load_options"]
 
 
 def __getattr__(name: str):
-    """`load_options` on first use: it needs torch, which `import covering` does not load."""
+    """`discover` and `load_options` on first use: they need torch, which `import covering`
+    does not load."""
+    if name == "discover":
+        from covering.gym_discovery import discover
+
+        return discover
     if name == "load_options":
         from covering.saved_options import load_options
 

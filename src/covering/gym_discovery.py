@@ -160,3 +160,70 @@ def discover_gym_options(env: gym.Env, n_options: int, *, config, eigen, dqn, dd
                 f"threshold {option.threshold:.4f}, policy {option.policy.info}, "
                 f"{seconds:.1f} s")
     return found
+
+
+def make_env(env) -> gym.Env:
+    """`env` itself, or the environment registered under the id `env`, with a one-line error
+    for an id that is not registered."""
+    if not isinstance(env, str):
+        return env
+    import covering.envs  # noqa: F401  (registers covering/...)
+
+    try:
+        return gym.make(env)
+    except gym.error.Error as err:
+        raise ValueError(f"{env!r} is not a registered Gymnasium environment ({err}): give a "
+                         "registered id, e.g. MountainCar-v0, or import the package that "
+                         "registers it") from None
+
+
+def grid_options(env: gym.Env, n_options: int, seed: int, progress: bool, eigen=None) -> list:
+    """A grid's own path: tabular options (`covering.grid_discovery`, f by `eigen` or its
+    default), as `Option`s over the environment's observations."""
+    from covering.config import DiscoveryConfig, EigenConfig
+    from covering.grid_discovery import discover_grid_options
+    from covering.learners.tabular import ObservationIndex
+    from covering.options import Option
+
+    grid, kind = env.unwrapped.grid, env.unwrapped.obs_kind
+    index = ObservationIndex(env.unwrapped._cell_obs)
+    found = discover_grid_options(grid, n_options, eigen=eigen or EigenConfig(),
+                                  discovery=DiscoveryConfig(obs=kind), seed=seed,
+                                  progress=progress)
+
+    def as_option(tabular) -> Option:
+        return Option(initiation=lambda o: tabular.initiation[index(o)],
+                      termination=lambda o: tabular.termination[index(o)],
+                      policy=lambda o: tabular.policy[index(o)])
+
+    return [as_option(d.option) for d in found]
+
+
+def discover(env, n_options: int = 3, *, seed: int = 0, config=None, eigen=None, dqn=None,
+             ddpg=None, progress: bool = False, log=None) -> list:
+    """Deep covering options for `env` (an environment, or its registered id): a list of
+    `covering.options.Option`s, ready for `covering.OptionsWrapper`. Pinball and grids take
+    their own faster paths with their own defaults; any other environment with a Box
+    observation and Discrete or bounded Box actions takes `discover_gym_options`, with
+    `config` (a `GymDiscoveryConfig`), `eigen`, `dqn` and `ddpg` defaulting to the small-env
+    settings of `covering.config.gym` (a grid takes `eigen` too)."""
+    from covering.config.gym import GYM_DDPG, GYM_DQN, GYM_EIGEN, GymDiscoveryConfig
+    from covering.envs.grid import GridEnv
+    from covering.envs.pinball.env import PinballEnv
+
+    env = make_env(env)
+    if n_options < 1:
+        raise ValueError(f"n_options must be at least 1, got {n_options}")
+    inner = env.unwrapped
+    if isinstance(inner, PinballEnv):
+        from covering.discovery import discover_pinball_options
+
+        found = discover_pinball_options(n_options, config=inner.config, seed=seed,
+                                         progress=progress, log=log)
+        return [d.option for d in found]
+    if isinstance(inner, GridEnv):
+        return grid_options(env, n_options, seed, progress, eigen)
+    found = discover_gym_options(env, n_options, config=config or GymDiscoveryConfig(),
+                                 eigen=eigen or GYM_EIGEN, dqn=dqn or GYM_DQN,
+                                 ddpg=ddpg or GYM_DDPG, seed=seed, progress=progress, log=log)
+    return [d.option for d in found]

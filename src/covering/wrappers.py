@@ -38,7 +38,7 @@ from covering.options import Option
 UNAVAILABLE = ("error", "step")
 
 
-class OptionsWrapper(gym.Wrapper):
+class OptionsWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """`env` with `options` appended to its actions (module docstring).
 
     `primitives=False` leaves the options alone as actions, which an environment with
@@ -50,7 +50,11 @@ class OptionsWrapper(gym.Wrapper):
                  primitives: bool = True, max_option_steps: int | None = None,
                  unavailable: str = "error", record_transitions: bool = True,
                  seed: int | None = None):
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(
+            self, options=options, gamma=gamma, primitives=primitives,
+            max_option_steps=max_option_steps, unavailable=unavailable,
+            record_transitions=record_transitions, seed=seed)
+        gym.Wrapper.__init__(self, env)
         options = tuple(options)
         if not all(isinstance(o, Option) for o in options):
             raise TypeError("options must be covering Options: load them with "
