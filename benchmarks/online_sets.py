@@ -177,10 +177,10 @@ def main() -> None:
                  "|---:|---:|---:|---|---:|---:|---:|"]
     results = {}
     for seed in args.seeds:
-        online, _ = load_options(run_dir(Path(args.online), args.online_agent, seed) / "options",
+        online = load_options(run_dir(Path(args.online), args.online_agent, seed) / "options",
                                  env=domain.env)
         offline = () if args.offline is None else load_options(
-            run_dir(Path(args.offline), args.offline_agent, seed) / "options", env=domain.env)[0]
+            run_dir(Path(args.offline), args.offline_agent, seed) / "options", env=domain.env)
         rows = compare_sets(online, offline, domain.probe(seed))
         if hasattr(domain, "area"):
             rows = [{**r, **domain.area(o)} for r, o in zip(rows, online, strict=True)]

@@ -74,7 +74,7 @@ def one_run(run: Path, tries: int) -> dict | None:
     summary = json.loads((run / "summary.json").read_text())
     seed = int(json.loads((run / "config.json").read_text())["seed"])
     try:
-        options, _ = load_options(run / "options", env=point_env_name("fall", True))
+        options = load_options(run / "options", env=point_env_name("fall", True))
     except CheckpointError as err:
         print(f"skipped {run.name}: {err}", file=sys.stderr)
         return None

@@ -26,7 +26,7 @@ from covering.io import CheckpointError
 from covering.learners.qlearning import FourierPolicyLearner
 from covering.options import build_option
 from covering.sampling import sample_grid_transitions
-from covering.saved_options import load_options, save_options
+from covering.saved_options import load_discovered, load_options, save_options
 
 
 def test_fourier_option_policy_reaches_its_termination_set_on_a_grid():
@@ -102,7 +102,8 @@ def test_saved_options_round_trip_and_refusals(tmp_path, pinball, tiny_options):
     found, basis = tiny_options
     policy = {"learner": "sgd", "reward": "pseudo", "gamma": 0.9, "order": 2}
     save_options(tmp_path / "opts", found, env=pinball.name, basis=basis, policy=policy)
-    options, meta = load_options(tmp_path / "opts", env=pinball.name)
+    loaded, meta = load_discovered(tmp_path / "opts", env=pinball.name)
+    options = tuple(d.option for d in loaded)
     assert meta["policy"] == policy   # the options' own discount, not the agent's
     assert [o.max_steps for o in options] == [50, 50]
     states = np.random.default_rng(2).uniform([0, 0, -1, -1], [1, 1, 1, 1], size=(200, 4))
@@ -139,7 +140,7 @@ def test_cells_option_learner_saves_and_loads(tmp_path, pinball):
     assert policy["bins"] == [20, 20, 3, 3]
     save_options(tmp_path / "cells", [DiscoveredOption(option, f, data.size, 0.0)],
                  env=pinball.name, basis=basis, policy=policy)
-    (loaded,), _ = load_options(tmp_path / "cells", env=pinball.name)
+    (loaded,) = load_options(tmp_path / "cells", env=pinball.name)
     states = np.random.default_rng(2).uniform([0, 0, -1, -1], [1, 1, 1, 1], size=(200, 4))
     np.testing.assert_array_equal(loaded.policy(states), option.policy(states))
     np.testing.assert_array_equal(loaded.termination(states), option.termination(states))

@@ -92,3 +92,25 @@ def test_discover_refuses_what_it_cannot_take():
         covering.discover("FrozenLake-v1")
     with pytest.raises(ValueError, match="at least 1"):
         covering.discover("MountainCar-v0", 0)
+
+
+def test_discover_command_saves_options_that_load_back(tmp_path, capsys):
+    import json
+
+    import covering
+    from covering.cli import main
+    from covering.io import CheckpointError
+
+    out = tmp_path / "options"
+    assert main(["discover", "--env", "MountainCar-v0", "--options", "2", "--episodes", "2",
+                 "--steps", "200", "--hidden", "16", "--train-steps", "60", "--policy-hidden",
+                 "16", "--no-policy-batch-norm", "--policy-train-steps", "50", "--out",
+                 str(out), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert result["options"] == 2 and result["seconds"] > 0
+    assert all(0 <= r <= 1 for r in result["reach_rate"])
+    env = gym.make("MountainCar-v0")
+    options = covering.load_options(out, env=env)
+    assert [o.threshold for o in options] == result["thresholds"]
+    with pytest.raises(CheckpointError, match="not 'CartPole-v1'"):
+        covering.load_options(out, env="CartPole-v1")

@@ -12,7 +12,7 @@ from covering.experiments import Sweep, load_results, run_sweep, write_report
 from covering.experiments.experiment import agent_table
 from covering.experiments.figures import figure4
 from covering.experiments.report import first_dco_run
-from covering.saved_options import load_options
+from covering.saved_options import load_discovered
 
 TINY = {"episodes": 3, "max_steps": 200,
         "discovery": {"trajectories": 4, "trajectory_length": 150, "passes": 2},
@@ -48,8 +48,8 @@ def test_every_method_learns_for_the_episodes(sweep_dir):
 
 def test_dco_run_saves_loadable_options_and_figure4(sweep_dir, tmp_path):
     run_dir = first_dco_run(sweep_dir, "dco-2")
-    options, meta = load_options(run_dir / "options", env="pinball_medium_gp1")
-    assert len(options) == 2 and meta["basis"]["order"] == 2
+    found, meta = load_discovered(run_dir / "options", env="pinball_medium_gp1")
+    assert len(found) == 2 and meta["basis"]["order"] == 2
     paths = figure4(run_dir, tmp_path)
     assert [p.name for p in paths] == ["figure4.png", "figure4_f.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)

@@ -125,11 +125,21 @@ def make_parser() -> argparse.ArgumentParser:
     experiment.add_argument("--workers", type=int, default=None)
     experiment.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True)
 
-    discover = sub.add_parser("discover", help="discover options offline in Pinball and save "
-                                               "them (f and policy weights, JSON metadata)")
+    discover = sub.add_parser(
+        "discover", help="discover options offline and save them (f and policy weights, JSON "
+                         "metadata): in Pinball, or in any registered Gymnasium environment "
+                         "with a Box observation",
+        description="With --env a Pinball configuration, Pinball's own discovery (its "
+                    "options below). With --env a registered Gymnasium id, the generic one "
+                    "(covering.gym_discovery): --episodes and --steps of random play per "
+                    "option, --k, --orient, --option-reward and --max-option-steps as below "
+                    "with the defaults of covering.config.gym (k 10, cap 200), f as below "
+                    "(default: two layers of 64, 2000 steps), and the option policies by "
+                    "double DQN (--policy-... options) or, for continuous actions, DDPG.")
     discover.add_argument("--env", default="pinball_medium_gp1",
-                          help="Pinball configuration: a bundled name or a .cfg path "
-                               "(default: pinball_medium_gp1)")
+                          help="a Pinball configuration (a bundled name or a .cfg path) or a "
+                               "registered Gymnasium id, e.g. MountainCar-v0 (default: "
+                               "pinball_medium_gp1)")
     discover.add_argument("--options", type=int, default=3, help="options to discover")
     discover.add_argument("--out", required=True, metavar="DIR", help="where the options go")
     discover.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
@@ -137,11 +147,20 @@ def make_parser() -> argparse.ArgumentParser:
     discover.add_argument("--json", action="store_true",
                           help="end with one JSON line of diagnostics: reach_rate and "
                                "reach_steps_median per option (20 tries from the start, 5%% "
-                               "random actions), near_goal_with/without and "
-                               "coverage_with/without (10 walks each), seconds")
-    add_config_args(discover, PinballDiscoveryConfig, title="discovery")
-    add_config_args(discover, EigenConfig, title="eigenfunction", defaults={"eta": 1.0})
-    add_config_args(discover, QConfig, title="Fourier Q-learning")
+                               "random actions in Pinball), in Pinball also near_goal_with/"
+                               "without and coverage_with/without (10 walks each), seconds")
+    discover.add_argument("--episodes", type=int, default=None,
+                          help="a Gymnasium id: episodes of random play per option (default: "
+                               "20)")
+    discover.add_argument("--steps", type=int, default=None,
+                          help="a Gymnasium id: cap on an episode's steps (default: 1000; the "
+                               "environment's own time limit may end it sooner)")
+    add_config_args(discover, PinballDiscoveryConfig, title="discovery", unset=True)
+    add_config_args(discover, EigenConfig, title="eigenfunction", unset=True)
+    add_config_args(discover, QConfig, title="Fourier Q-learning (Pinball)")
+    add_config_args(discover, DQNConfig, title="the option policies' double DQN (a Gymnasium "
+                                               "id; options --policy-...)", unset=True,
+                    prefix="policy-")
 
     diayn = sub.add_parser("diayn", help="pretrain DIAYN's skills without reward and save "
                                          "them (safetensors weights, JSON metadata)")
@@ -201,34 +220,98 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def run_discover(args: argparse.Namespace) -> int:
+    if args.options < 1:
+        raise ValueError(f"--options must be at least 1, got {args.options}")
+    if pinball_configuration(args.env) is None:
+        return run_gym_discover(args)
     import numpy as np
 
     from covering.discovery import discover_pinball_options, pinball_basis, policy_record
-    from covering.envs.pinball.config import load_config
     from covering.option_diagnostics import option_diagnostics
     from covering.saved_options import save_options
 
-    if args.options < 1:
-        raise ValueError(f"--options must be at least 1, got {args.options}")
-    config = load_config(args.env)
+    config = pinball_configuration(args.env)
     q = build(QConfig, args)
-    discovery = build(PinballDiscoveryConfig, args)
+    discovery = build(PinballDiscoveryConfig, args, PinballDiscoveryConfig())
+    eigen = build(EigenConfig, args, EigenConfig(eta=1.0))
     started = time.perf_counter()
     log = (lambda message: print(message, file=sys.stderr)) if args.json else print
     found = discover_pinball_options(
-        args.options, config=config, discovery=discovery,
-        eigen=build(EigenConfig, args), q=q, seed=args.seed,
+        args.options, config=config, discovery=discovery, eigen=eigen, q=q, seed=args.seed,
         progress=sys.stderr.isatty() if args.progress is None else args.progress, log=log)
     save_options(args.out, found, env=config.name, basis=pinball_basis(config, q.order),
                  policy=policy_record(discovery, q),
                  extra={"seed": args.seed, "discovery": to_dict(discovery),
-                        "eigen": to_dict(build(EigenConfig, args))})
+                        "eigen": to_dict(eigen)})
     log(f"{len(found)} options saved to {args.out}")
     if args.json:
         result = option_diagnostics(config, tuple(d.option for d in found),
                                     np.random.default_rng([args.seed, 17]))
         result["seconds"] = time.perf_counter() - started
         print(json.dumps(result))
+    return 0
+
+
+def pinball_configuration(env: str):
+    """The Pinball configuration `env` names (a bundled name, a .cfg path, or the id of a
+    registered Pinball environment), or None where it names none."""
+    from covering.envs.pinball.config import load_config
+
+    if "/" in env and not env.endswith(".cfg"):   # a Gymnasium id
+        import gymnasium as gym
+
+        import covering.envs  # noqa: F401  (registers covering/...)
+        from covering.envs.pinball.env import PinballEnv
+
+        spec = gym.registry.get(env)
+        if spec is None or spec.entry_point != f"{PinballEnv.__module__}:PinballEnv":
+            return None
+        return load_config(spec.kwargs.get("config", "pinball_medium_gp1"))
+    try:
+        return load_config(env)
+    except (ValueError, OSError):
+        return None
+
+
+def run_gym_discover(args: argparse.Namespace) -> int:
+    """`covering discover --env ID` for a Gymnasium id (`covering.gym_discovery`)."""
+    import numpy as np
+
+    from covering.config.gym import GYM_DDPG, GYM_DQN, GYM_EIGEN, GymDiscoveryConfig
+    from covering.gym_discovery import discover_gym_options, make_env, reach_from_start
+    from covering.saved_options import save_options, saved_env_name
+
+    env = make_env(args.env)
+    shared = ("k", "orient", "option_reward", "max_option_steps")
+    given = {name: getattr(args, f"PinballDiscoveryConfig.{name}") for name in shared}
+    given.update(episodes=args.episodes, steps=args.steps)
+    discovery = GymDiscoveryConfig(**{k: v for k, v in given.items() if v is not None})
+    eigen, dqn = build(EigenConfig, args, GYM_EIGEN), build(DQNConfig, args, GYM_DQN)
+    started = time.perf_counter()
+    log = (lambda message: print(message, file=sys.stderr)) if args.json else print
+    found = discover_gym_options(
+        env, args.options, config=discovery, eigen=eigen, dqn=dqn, ddpg=GYM_DDPG,
+        seed=args.seed, log=log,
+        progress=sys.stderr.isatty() if args.progress is None else args.progress)
+    import gymnasium as gym
+
+    discrete = isinstance(env.action_space, gym.spaces.Discrete)
+    learner = ("dqn", dqn) if discrete else ("ddpg", GYM_DDPG)
+    save_options(args.out, found, env=saved_env_name(env), basis=None,
+                 policy={"learner": learner[0], "reward": discovery.option_reward,
+                         "gamma": learner[1].gamma, learner[0]: to_dict(learner[1])},
+                 extra={"seed": args.seed, "discovery": to_dict(discovery),
+                        "eigen": to_dict(eigen)})
+    log(f"{len(found)} options saved to {args.out}")
+    if args.json:
+        reach = [reach_from_start(env, d.option, np.random.default_rng([args.seed, 17, i]))
+                 for i, d in enumerate(found)]
+        print(json.dumps({"env": args.env, "options": len(found),
+                          "transitions": [d.data_size for d in found],
+                          "thresholds": [d.option.threshold for d in found],
+                          "reach_rate": [r["reach_rate"] for r in reach],
+                          "reach_steps_median": [r["reach_steps_median"] for r in reach],
+                          "seconds": time.perf_counter() - started}))
     return 0
 
 

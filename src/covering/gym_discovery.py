@@ -227,3 +227,18 @@ def discover(env, n_options: int = 3, *, seed: int = 0, config=None, eigen=None,
                                  eigen=eigen or GYM_EIGEN, dqn=dqn or GYM_DQN,
                                  ddpg=ddpg or GYM_DDPG, seed=seed, progress=progress, log=log)
     return [d.option for d in found]
+
+
+def reach_from_start(env: gym.Env, option, rng: np.random.Generator, tries: int = 20) -> dict:
+    """`option` run from `tries` resets of `env` (`covering.agent.run_option`): the share of
+    runs that reached its termination set, and their median length (None where none did)."""
+    from covering.agent import run_option
+
+    steps = []
+    for _ in range(tries):
+        obs, _ = env.reset(seed=int(rng.integers(2**31)))
+        *_, tau, _, _, reached = run_option(env, option, np.asarray(obs), 1.0, rng)
+        if reached:
+            steps.append(tau)
+    return {"reach_rate": len(steps) / tries,
+            "reach_steps_median": float(np.median(steps)) if steps else None}
