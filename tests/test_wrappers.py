@@ -53,7 +53,7 @@ def test_primitive_actions_pass_through_and_the_goal_ends_an_option():
     env.reset(seed=0)
     _, reward, _, _, info = env.step(RIGHT)
     assert reward == pytest.approx(-0.1) and info["option"] is None
-    assert info["option_steps"] == 1 and info["discount"] == 0.5
+    assert info["option_steps"] == 1 and info["discount"] == 0.5 and "transitions" not in info
     # from column 2 the option never reaches its set: the goal at column 6 ends it
     _, reward, terminated, truncated, info = env.step(4)
     assert terminated and not truncated and not info["option_reached"]

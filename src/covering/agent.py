@@ -187,8 +187,8 @@ def run_option(env, option: Option, obs: np.ndarray, gamma: float,
     """Run `option` from obs until its termination set, its duration cap
     (`option.max_steps`, or `cap` where that is shorter), a chance stop
     (`option.stop_probability`, drawn from `rng`), the goal or the time limit. `on_step` is
-    called after each primitive step with (obs, action, reward, next_obs, terminated,
-    truncated, info).
+    called after each primitive step with one tuple, (obs, action, reward, next_obs,
+    terminated, truncated, info): `list.append` records them.
 
     Returns (next_obs, discounted return, undiscounted return, tau, terminated, truncated,
     reached the termination set). A chance stop counts as reaching it: the option ended as
@@ -200,10 +200,11 @@ def run_option(env, option: Option, obs: np.ndarray, gamma: float,
         raise ValueError("this option stops by chance: pass rng= to run_option")
     while True:
         action = option.policy(obs[None])[0]
-        action = action.item() if np.ndim(action) == 0 else action   # an id, or a vector
+        if isinstance(action, np.generic):   # an id (a vector stays an array)
+            action = action.item()
         next_obs, reward, terminated, truncated, info = env.step(action)
         if on_step is not None:
-            on_step(obs, action, reward, next_obs, terminated, truncated, info)
+            on_step((obs, action, reward, next_obs, terminated, truncated, info))
         obs = next_obs
         discounted += gamma**tau * reward
         total += reward

@@ -15,8 +15,9 @@ every primitive step:
     option_steps    k, the primitive steps taken
     discount        gamma^k
     option_reached  whether the option ended as its beta says (set, or chance stop)
-    transitions     the primitive steps, as arrays: obs, action, reward, next_obs,
-                    terminated, truncated (with `record_transitions=True`, the default)
+    transitions     an option's primitive steps, as arrays: obs, action, reward,
+                    next_obs, terminated, truncated (with `record_transitions=True`, the
+                    default; a primitive action is its own one transition, and has none)
 
 `terminated` and `truncated` are the inner environment's, kept apart. An option chosen where
 its initiation set does not hold the observation is an error (`unavailable="error"`), or, with
@@ -100,10 +101,17 @@ class OptionsWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def step(self, action):
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
-        action = self._action_index(action)
-        if action < self.n_primitives:
-            return self._primitive(action + self.primitive_start)
-        return self._run_option(action - self.n_primitives)
+        if isinstance(action, (int, np.integer)) and 0 <= action < self.action_space.n:
+            index = int(action)
+        else:
+            index = self._action_index(action)
+        if index < self.n_primitives:
+            self._obs, reward, terminated, truncated, info = self.env.step(
+                index + self.primitive_start)
+            info = dict(info, option=None, option_steps=1, discount=self.gamma,
+                        option_reached=False)
+            return self._obs, reward, terminated, truncated, info
+        return self._run_option(index - self.n_primitives)
 
     def _action_index(self, action) -> int:
         index = int(np.asarray(action).item()) if np.ndim(action) == 0 else None
@@ -114,16 +122,6 @@ class OptionsWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 + f"{self.n_primitives}-{self.action_space.n - 1} the options")
         return index
 
-    def _primitive(self, action: int):
-        obs = self._obs
-        self._obs, reward, terminated, truncated, info = self.env.step(action)
-        info = dict(info, option=None, option_steps=1, discount=self.gamma,
-                    option_reached=False)
-        if self.record_transitions:
-            info["transitions"] = transitions([obs], [action], [reward], [self._obs],
-                                              [terminated], [truncated])
-        return self._obs, reward, terminated, truncated, info
-
     def _run_option(self, index: int):
         option = self.options[index]
         outside = not option.initiation(np.asarray(self._obs)[None])[0]
@@ -131,20 +129,14 @@ class OptionsWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"option {index} (action {self.n_primitives + index}) cannot start "
                              "here: its initiation set does not hold this observation (mask "
                              "it with action_masks(), or pass unavailable='step')")
-        steps, last = [], {}
-
-        def on_step(obs, action, reward, next_obs, terminated, truncated, info):
-            if self.record_transitions:
-                steps.append((obs, action, reward, next_obs, terminated, truncated))
-            last["info"] = info
-
+        steps: list = []
         self._obs, discounted, _, tau, terminated, truncated, reached = run_option(
             self.env, option, np.asarray(self._obs), self.gamma, self._rng,
-            cap=1 if outside else self.max_option_steps, on_step=on_step)
-        info = dict(last["info"], option=index, option_steps=tau, discount=self.gamma**tau,
+            cap=1 if outside else self.max_option_steps, on_step=steps.append)
+        info = dict(steps[-1][6], option=index, option_steps=tau, discount=self.gamma**tau,
                     option_reached=reached)
         if self.record_transitions:
-            info["transitions"] = transitions(*zip(*steps, strict=True))
+            info["transitions"] = transitions(*zip(*(s[:6] for s in steps), strict=True))
         return self._obs, discounted, terminated, truncated, info
 
 
