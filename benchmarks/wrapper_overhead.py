@@ -46,10 +46,10 @@ def main() -> None:
     args = parser.parse_args()
 
     import gymnasium as gym
+    from common import report
 
     import covering
     from covering.options import Option
-    from common import report
 
     actions = np.random.default_rng(0).integers(5, size=args.steps)
     cursor = {"i": 0}
