@@ -1,5 +1,5 @@
 """The `covering` command: `eigen`, `coverage`, `cover-time`, `sweep`, `report`, `experiment`,
-`discover`, `diayn`, `atari`, `archive`
+`discover`, `diayn`, `atari`, `archive`, `paper-figures`
 (see `covering <command> --help`).
 
 Bad input ends with one line on stderr, `covering: error: ...`, and exit status 2.
@@ -196,6 +196,18 @@ def make_parser() -> argparse.ArgumentParser:
     add_config_args(atari, DQNConfig, title="the option policy (options --policy-...)",
                     unset=True, prefix="policy-")
 
+    paper = sub.add_parser("paper-figures", help="the paper's Figures 1 and 2 on a grid map: "
+                                                 "distance by the Fiedler vector against "
+                                                 "Euclidean, and a deep covering option's "
+                                                 "sets against a point option's")
+    paper.add_argument("--env", default="grid:fourroom",
+                       help="grid:MAP, a bundled name or a path (default: grid:fourroom)")
+    paper.add_argument("--out", required=True, metavar="DIR", help="where the two PNGs go")
+    paper.add_argument("--k", type=float, default=10.0,
+                       help="percentile of the deep covering option's termination set "
+                            "(default: 10)")
+    paper.add_argument("--seed", type=int, default=0, help="random seed of f (default: 0)")
+
     archive = sub.add_parser("archive", help="copy a results folder's finished runs, text "
                                              "files only (no weights), into another folder")
     archive.add_argument("dir", metavar="DIR", help="the --out directory of a sweep")
@@ -376,6 +388,17 @@ def run_experiment_command(args: argparse.Namespace) -> int:
         return run_diayn(args)
     if args.command == "atari":
         return run_atari(args)
+    if args.command == "paper-figures":
+        from pathlib import Path
+
+        from covering.commands import parse_env
+        from covering.paper_figures import figure1, figure2
+
+        grid, out = parse_env(args.env), Path(args.out)
+        for path in (figure1(grid, out / "figure1_fiedler_distance.png"),
+                     figure2(grid, out / "figure2_option_sets.png", k=args.k, seed=args.seed)):
+            print(f"written {path}")
+        return 0
     if args.command == "archive":
         from covering.experiments.store import archive_runs
 
@@ -465,7 +488,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command in ("sweep", "report", "experiment", "discover", "diayn", "atari",
-                            "archive"):
+                            "archive", "paper-figures"):
             return run_experiment_command(args)
         result = run(args)
     except KeyboardInterrupt:
