@@ -11,14 +11,17 @@ from covering.blas import pin_blas_kernels  # noqa: E402
 pin_blas_kernels()   # before numpy loads: the same BLAS kernels on every x86-64 CPU
 
 from covering import envs as _envs  # noqa: E402,F401  (registers environments)
-from covering.wrappers import OptionsWrapper  # noqa: E402
 
 __all__ = ["OptionsWrapper", "__version__", "discover", "load_options"]
 
 
 def __getattr__(name: str):
-    """`discover` and `load_options` on first use: they need torch, which `import covering`
-    does not load."""
+    """`OptionsWrapper`, `discover` and `load_options` on first use: `import covering` stays
+    light (no torch, no learners)."""
+    if name == "OptionsWrapper":
+        from covering.wrappers import OptionsWrapper
+
+        return OptionsWrapper
     if name == "discover":
         from covering.gym_discovery import discover
 
