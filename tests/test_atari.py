@@ -10,7 +10,14 @@ from gymnasium.utils.env_checker import check_env
 
 pytest.importorskip("ale_py")
 
-from covering.envs.atari import GAMES, ale_env, amidar_slot, game, make_atari  # noqa: E402
+from covering.envs.atari import (  # noqa: E402
+    GAMES,
+    PlayerInfo,
+    ale_env,
+    amidar_slot,
+    game,
+    make_atari,
+)
 
 
 def sprite_centres(name: str, steps: int = 300, seed: int = 0):
@@ -106,6 +113,8 @@ def test_registered_ids_make_the_preprocessed_games():
 def test_bad_input_gets_a_one_line_error(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match="unknown game 'pong': choose one of montezuma"):
         game("pong")
+    with pytest.raises(ValueError, match="amidar, the games with a RAM position map"):
+        PlayerInfo(gym.make("CartPole-v1"), "pong")    # a game whose position is not mapped
     with pytest.raises(ValueError, match="repeat_action_probability must lie in"):
         make_atari("amidar", repeat_action_probability=1.5)
     monkeypatch.setenv("ALE_ROMS_DIR", str(tmp_path))

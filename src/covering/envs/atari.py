@@ -88,9 +88,11 @@ GAMES = {
 
 
 def game(name: str) -> Game:
-    """The game called `name`, or a one-line error naming the games there are."""
+    """The game called `name`, or a one-line error naming the games there are (those whose
+    player position covering reads from RAM)."""
     if name not in GAMES:
-        raise ValueError(f"unknown game {name!r}: choose one of {', '.join(GAMES)}")
+        raise ValueError(f"unknown game {name!r}: choose one of {', '.join(GAMES)}, the games "
+                         "with a RAM position map")
     return GAMES[name]
 
 
