@@ -112,5 +112,17 @@ def test_discover_command_saves_options_that_load_back(tmp_path, capsys):
     env = gym.make("MountainCar-v0")
     options = covering.load_options(out, env=env)
     assert [o.threshold for o in options] == result["thresholds"]
+    from dataclasses import replace
+
+    from covering.config.gym import GYM_DQN, GYM_EIGEN, GymDiscoveryConfig
+
+    fresh = covering.discover(env, 2, seed=0, config=GymDiscoveryConfig(episodes=2, steps=200),
+                              eigen=replace(GYM_EIGEN, hidden=(16,), train_steps=60),
+                              dqn=replace(GYM_DQN, hidden=(16,), batch_norm=False,
+                                          train_steps=50))
+    states = np.random.default_rng(1).uniform([-1.2, -0.07], [0.6, 0.07], (300, 2))
+    for saved, made in zip(options, fresh, strict=True):     # the saved policies act alike
+        np.testing.assert_array_equal(saved.policy(states), made.policy(states))
+        np.testing.assert_array_equal(saved.termination(states), made.termination(states))
     with pytest.raises(CheckpointError, match="not 'CartPole-v1'"):
         covering.load_options(out, env="CartPole-v1")
