@@ -156,7 +156,8 @@ def make_parser() -> argparse.ArgumentParser:
                           help="a Gymnasium id: cap on an episode's steps (default: 1000; the "
                                "environment's own time limit may end it sooner)")
     add_config_args(discover, PinballDiscoveryConfig, title="discovery", unset=True)
-    add_config_args(discover, EigenConfig, title="eigenfunction", unset=True)
+    add_config_args(discover, EigenConfig, title="eigenfunction", unset=True,
+                    defaults={"eta": 1.0})
     add_config_args(discover, QConfig, title="Fourier Q-learning (Pinball)")
     add_config_args(discover, DQNConfig, title="the option policies' double DQN (a Gymnasium "
                                                "id; options --policy-...)", unset=True,
