@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 # A local wheel directory (if this machine has one) lets pip take the CPU build of torch.
 FIND_LINKS := $(if $(wildcard /opt/wheels),--find-links /opt/wheels,)
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint docs bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -22,6 +22,11 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks
+
+# The API reference, generated from the docstrings into docs/api (tests/test_api_docs.py
+# builds it too, so CI fails when it breaks)
+docs: $(STAMP)
+	$(VENV)/bin/pdoc covering -o docs/api
 
 bench: $(STAMP)
 	$(VENV)/bin/covering sweep eigen-benchmark --out runs/eigen-benchmark --resume

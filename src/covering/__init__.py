@@ -2,6 +2,11 @@
 
 Options for exploration built from a learned Laplacian eigenfunction. Importing the package
 registers its Gymnasium environments under the `covering/` namespace.
+
+For your own environment: `covering.discover(env, n_options)` (`covering.gym_discovery.discover`)
+gives options, `covering.OptionsWrapper(env, options)` (`covering.wrappers.OptionsWrapper`)
+lets any agent choose them, and `covering.load_options(DIR, env=env)`
+(`covering.saved_options.load_options`) reads back what `covering discover` saved.
 """
 
 __version__ = "0.1.0"
@@ -11,8 +16,6 @@ from covering.blas import pin_blas_kernels  # noqa: E402
 pin_blas_kernels()   # before numpy loads: the same BLAS kernels on every x86-64 CPU
 
 from covering import envs as _envs  # noqa: E402,F401  (registers environments)
-
-__all__ = ["OptionsWrapper", "__version__", "discover", "load_options"]
 
 
 def __getattr__(name: str):
