@@ -181,12 +181,13 @@ def grid_options(env: gym.Env, n_options: int, seed: int, progress: bool, eigen=
     """A grid's own path: tabular options (`covering.grid_discovery`, f by `eigen` or its
     default), as `Option`s over the environment's observations."""
     from covering.config import DiscoveryConfig, EigenConfig
+    from covering.envs.grid import cell_observations
     from covering.grid_discovery import discover_grid_options
     from covering.learners.tabular import ObservationIndex
     from covering.options import Option
 
     grid, kind = env.unwrapped.grid, env.unwrapped.obs_kind
-    index = ObservationIndex(env.unwrapped._cell_obs)
+    index = ObservationIndex(cell_observations(grid, kind))
     found = discover_grid_options(grid, n_options, eigen=eigen or EigenConfig(),
                                   discovery=DiscoveryConfig(obs=kind), seed=seed,
                                   progress=progress)
