@@ -1,6 +1,6 @@
 """OptionsWrapper's own cost per primitive step on Pinball, side by side with the inner env.
 
-Four loops over the same primitive steps of `covering/PinballMedium-v0` (no time limit; a
+Five loops over the same primitive steps of `covering/PinballMedium-v0` (no time limit; a
 reset where an episode ends), taking turns in one process, the best of --repeats each:
 
     env               the inner environment's step, uniformly random actions drawn in advance
@@ -8,11 +8,13 @@ reset where an episode ends), taking turns in one process, the best of --repeats
     option by hand    an option's steps with no wrapper: its policy (the next action drawn),
                       env.step, its termination (never; a cap of 100), nothing recorded
     wrapper option    the same option run by the wrapper, its primitive steps recorded
+    ... and read      the same, with info["transitions"] read (stacked into arrays) each time
 
 The wrapper's overhead per primitive step is what it adds to the inner env's step: (wrapper
 primitive - env) / env for primitive actions, and (wrapper option - option by hand) / env for
 an option's steps, whose policy and termination calls are the option's own cost (the issue's
-target: at most 20%).
+target: at most 20%). Reading the transitions is the cost an intra-option learner pays on
+top, reported apart.
 
     python benchmarks/wrapper_overhead.py --out docs/results/wrapper_overhead.json
 """
@@ -94,19 +96,22 @@ def main() -> None:
             if terminated:
                 obs, _ = env.reset()
 
-    def run_wrapper_option():
+    def run_wrapper_option(read: bool = False):
         wrapped.reset(seed=0)
         cursor["i"], steps = 0, 0
         while steps < args.steps:
             _, _, terminated, _, info = wrapped.step(5)
             steps += info["option_steps"]
+            if read:
+                info["transitions"]["obs"]
             if terminated:
                 wrapped.reset()
 
     loops = {"env": run_env, "wrapper primitive": run_wrapper_primitive,
-             "option by hand": run_option_by_hand, "wrapper option": run_wrapper_option}
+             "option by hand": run_option_by_hand, "wrapper option": run_wrapper_option,
+             "wrapper option, transitions read": lambda: run_wrapper_option(read=True)}
     seconds = {name: [] for name in loops}
-    for _ in range(args.repeats):          # take turns, so drift hits all four alike
+    for _ in range(args.repeats):          # take turns, so drift hits all alike
         for name, loop in loops.items():
             seconds[name].append(timed(loop, 1))
     per_step = {k: min(v) / args.steps * 1e6 for k, v in seconds.items()}
@@ -114,6 +119,9 @@ def main() -> None:
     results = {"us_per_primitive_step": per_step,
                "overhead_primitive": (per_step["wrapper primitive"] - env_step) / env_step,
                "overhead_option": (per_step["wrapper option"] - per_step["option by hand"])
+               / env_step,
+               "overhead_option_transitions_read":
+               (per_step["wrapper option, transitions read"] - per_step["option by hand"])
                / env_step}
     table = "\n".join([
         f"OptionsWrapper on covering/PinballMedium-v0, {args.steps} primitive steps, best of "
@@ -122,7 +130,8 @@ def main() -> None:
         *(f"| {k} | {v:.2f} |" for k, v in per_step.items()), "",
         f"wrapper's overhead per primitive step, over the env's step: primitive actions "
         f"{results['overhead_primitive']:+.0%}, an option's steps "
-        f"{results['overhead_option']:+.0%}"])
+        f"{results['overhead_option']:+.0%} (transitions read: "
+        f"{results['overhead_option_transitions_read']:+.0%})"])
     report(args.out, args.json, results, {"steps": args.steps, "repeats": args.repeats}, table)
 
 

@@ -46,6 +46,8 @@ def test_an_option_returns_its_discounted_sum_and_what_happened():
     np.testing.assert_array_equal(column(steps["next_obs"]), [2, 3, 4])
     np.testing.assert_array_equal(steps["action"], [RIGHT] * 3)
     np.testing.assert_allclose(steps["reward"], [-0.1] * 3)
+    assert list(steps) == ["obs", "action", "reward", "next_obs", "terminated", "truncated"]
+    assert not steps["obs"].flags.writeable and "3 steps" in repr(steps)
 
 
 def test_primitive_actions_pass_through_and_the_goal_ends_an_option():
@@ -58,6 +60,9 @@ def test_primitive_actions_pass_through_and_the_goal_ends_an_option():
     _, reward, terminated, truncated, info = env.step(4)
     assert terminated and not truncated and not info["option_reached"]
     assert info["option_steps"] == 4                     # columns 3, 4, 5, then the goal
+    steps = dict(info["transitions"])
+    np.testing.assert_array_equal(steps["terminated"], [False, False, False, True])
+    np.testing.assert_array_equal(steps["truncated"], [False] * 4)
     assert reward == pytest.approx(-0.1 * (1 + 0.5 + 0.25) + 0.9 * 0.125)
 
 
@@ -115,6 +120,10 @@ def test_bad_input_gets_one_line_errors():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="0-3 are the primitives, 4-4 the options"):
         env.step(5)
+    for bad in (-1, 1.5, "1", np.array([1, 2])):
+        with pytest.raises(ValueError, match="is not one of this wrapper's 5"):
+            env.step(bad)
+    assert env.step(np.int64(1))[4]["option"] is None and env.step(np.array(4))[4]["option"] == 0
     with pytest.raises(ValueError, match="unavailable must be one of"):
         OptionsWrapper(corridor(), [walk_right()], unavailable="ignore")
     with pytest.raises(TypeError, match="covering Options"):

@@ -198,9 +198,10 @@ def run_option(env, option: Option, obs: np.ndarray, gamma: float,
     chance = option.stop_probability
     if chance > 0 and rng is None:
         raise ValueError("this option stops by chance: pass rng= to run_option")
+    generic = np.generic
     while True:
         action = option.policy(obs[None])[0]
-        if isinstance(action, np.generic):   # an id (a vector stays an array)
+        if isinstance(action, generic):   # an id (a vector stays an array)
             action = action.item()
         next_obs, reward, terminated, truncated, info = env.step(action)
         if on_step is not None:
@@ -209,10 +210,10 @@ def run_option(env, option: Option, obs: np.ndarray, gamma: float,
         discounted += gamma**tau * reward
         total += reward
         tau += 1
-        reached = bool(option.termination(obs[None])[0]) or (chance > 0 and
-                                                              rng.random() < chance)
-        if reached or terminated or truncated or tau >= cap:
-            return obs, discounted, total, tau, terminated, truncated, reached
+        if option.termination(obs[None])[0] or (chance > 0 and rng.random() < chance):
+            return obs, discounted, total, tau, terminated, truncated, True
+        if terminated or truncated or tau >= cap:
+            return obs, discounted, total, tau, terminated, truncated, False
 
 
 def run_episode(env, agent: HierarchicalAgent, rng: np.random.Generator, *,

@@ -17,7 +17,9 @@ every primitive step:
     option_reached  whether the option ended as its beta says (set, or chance stop)
     transitions     an option's primitive steps, as arrays: obs, action, reward,
                     next_obs, terminated, truncated (with `record_transitions=True`, the
-                    default; a primitive action is its own one transition, and has none)
+                    default; a primitive action is its own one transition, and has none).
+                    A read-only mapping that stacks the arrays when first read, so an
+                    agent that ignores it does not pay for it
 
 `terminated` and `truncated` are the inner environment's, kept apart. An option chosen where
 its initiation set does not hold the observation is an error (`unavailable="error"`), or, with
@@ -28,7 +30,7 @@ convention of masked agents such as sb3-contrib's MaskablePPO.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -80,6 +82,9 @@ class OptionsWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.max_option_steps, self.unavailable = max_option_steps, unavailable
         self.record_transitions = record_transitions
         self.action_space = gym.spaces.Discrete(self.n_primitives + len(options))
+        self._n_actions = self.n_primitives + len(options)
+        self._primitive_info = {"option": None, "option_steps": 1, "discount": self.gamma,
+                                "option_reached": False}
         self._rng = np.random.default_rng(seed)
         self._obs = None
 
@@ -99,22 +104,28 @@ class OptionsWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                         + [bool(o.initiation(batch)[0]) for o in self.options])
 
     def step(self, action):
-        if self._obs is None:
-            raise RuntimeError("call reset() before step()")
-        if isinstance(action, (int, np.integer)) and 0 <= action < self.action_space.n:
+        # The primitive path is the hot one (most steps of most agents), so it is kept to a
+        # type check, a range check and one dict merge; anything else takes _action_index.
+        if action.__class__ is int:
+            index = action
+        elif isinstance(action, np.integer):
             index = int(action)
         else:
             index = self._action_index(action)
-        if index < self.n_primitives:
+        if self._obs is None:
+            raise RuntimeError("call reset() before step()")
+        if 0 <= index < self.n_primitives:
             self._obs, reward, terminated, truncated, info = self.env.step(
                 index + self.primitive_start)
-            info = dict(info, option=None, option_steps=1, discount=self.gamma,
-                        option_reached=False)
-            return self._obs, reward, terminated, truncated, info
+            return self._obs, reward, terminated, truncated, {**info, **self._primitive_info}
+        if not self.n_primitives <= index < self._n_actions:
+            index = self._action_index(action)
         return self._run_option(index - self.n_primitives)
 
     def _action_index(self, action) -> int:
-        index = int(np.asarray(action).item()) if np.ndim(action) == 0 else None
+        value = np.asarray(action).item() if np.ndim(action) == 0 else None
+        whole = isinstance(value, (int, float)) and float(value).is_integer()
+        index = int(value) if whole else None
         if index is None or not self.action_space.contains(index):
             raise ValueError(
                 f"action {action!r} is not one of this wrapper's {self.action_space.n}: "
@@ -136,13 +147,45 @@ class OptionsWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         info = dict(steps[-1][6], option=index, option_steps=tau, discount=self.gamma**tau,
                     option_reached=reached)
         if self.record_transitions:
-            info["transitions"] = transitions(*zip(*(s[:6] for s in steps), strict=True))
+            info["transitions"] = OptionTransitions(steps)
         return self._obs, discounted, terminated, truncated, info
 
 
-def transitions(obs, action, reward, next_obs, terminated, truncated) -> dict:
-    """An option's primitive steps as arrays, one row per step."""
-    return {"obs": np.asarray(obs), "action": np.asarray(action),
-            "reward": np.asarray(reward, dtype=np.float64), "next_obs": np.asarray(next_obs),
-            "terminated": np.asarray(terminated, dtype=bool),
-            "truncated": np.asarray(truncated, dtype=bool)}
+class OptionTransitions(Mapping):
+    """An option's primitive steps as arrays, one row per step: obs, action, reward,
+    next_obs, terminated, truncated. The steps are kept as `run_option` recorded them and
+    stacked on the first read; obs and next_obs are views of one array of the k + 1
+    observations the option passed through."""
+
+    KEYS = ("obs", "action", "reward", "next_obs", "terminated", "truncated")
+
+    def __init__(self, steps: list):
+        self._steps, self._arrays = steps, None
+
+    def _stacked(self) -> dict:
+        if self._arrays is None:
+            _, action, reward, next_obs, terminated, truncated, _ = zip(*self._steps,
+                                                                        strict=True)
+            states = np.array((self._steps[0][0], *next_obs))
+            self._arrays = {"obs": states[:-1], "action": np.array(action),
+                            "reward": np.array(reward, dtype=np.float64),
+                            "next_obs": states[1:],
+                            "terminated": np.array(terminated, dtype=bool),
+                            "truncated": np.array(truncated, dtype=bool)}
+            for array in self._arrays.values():
+                array.flags.writeable = False
+            self._steps = None
+        return self._arrays
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self._stacked()[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.KEYS)
+
+    def __len__(self) -> int:
+        return len(self.KEYS)
+
+    def __repr__(self) -> str:
+        steps = len(self._steps) if self._steps is not None else len(self._arrays["reward"])
+        return f"OptionTransitions({steps} steps: {', '.join(self.KEYS)})"
