@@ -5,9 +5,22 @@ Per seed: `covering.discover(ENV, 3, seed=seed)` (the generic path and its defau
 SB3's DQN (rl-baselines3-zoo's MountainCar-v0 settings) learns on the plain environment and
 on `covering.OptionsWrapper(env, options, unavailable="step")` for the same --steps primitive
 steps (an option's run counts all its steps; the wrapper's episodes keep the inner time
-limit). Reported per run: the primitive step at which an episode first reached the goal (the
-environment's `terminated`), the training episodes that reached it, and the greedy policy's
-goal rate over 10 episodes after training.
+limit). The agents (--agents):
+
+    flat        DQN on the plain environment
+    dco         DQN on the wrapper as SB3 has it: its schedules (epsilon) run on decisions, so
+                over the same primitive steps epsilon decays later, and every transition
+                bootstraps by gamma, an option's k steps too (the wrapper's own gamma, 0.99,
+                discounts within the option)
+    dco-clock   the schedules on the primitive-step clock (`PrimitiveClockDQN`), the
+                wrapper's gamma the learner's
+    dco-smdp    dco-clock, and each transition bootstrapped by gamma^k
+                (`covering.sb3.SMDPReplayBuffer`): SMDP Q-learning
+
+For flat, PrimitiveClockDQN is SB3's DQN exactly (one decision, one primitive step). Reported
+per run: the primitive step at which an episode first reached the goal (the environment's
+`terminated`), the training episodes that reached it, and the greedy policy's goal rate over
+10 episodes after training.
 
     pip install 'covering-options[sb3]'
     python benchmarks/sb3_options.py --env MountainCar-v0 --seeds 0 1 2 3 4 --steps 50000 \
@@ -31,6 +44,23 @@ ZOO_DQN = {"learning_rate": 4e-3, "batch_size": 128, "buffer_size": 10000,
            "exploration_final_eps": 0.07, "policy_kwargs": {"net_arch": [256, 256]}}
 
 
+AGENTS = ("flat", "dco", "dco-clock", "dco-smdp")
+
+
+def primitive_clock_dqn():
+    """SB3's DQN whose schedules (epsilon, the learning rate) advance with primitive steps,
+    which the tracker counts, instead of decisions."""
+    from stable_baselines3 import DQN
+
+    class PrimitiveClockDQN(DQN):
+        primitive_steps = 0
+
+        def _update_current_progress_remaining(self, num_timesteps, total_timesteps):
+            super()._update_current_progress_remaining(self.primitive_steps, total_timesteps)
+
+    return PrimitiveClockDQN
+
+
 def goal_tracker(budget: int):
     """An SB3 callback counting primitive steps (an option's `option_steps`) and episodes
     that reached the goal; it stops training at `budget` primitive steps."""
@@ -44,6 +74,7 @@ def goal_tracker(budget: int):
         def _on_step(self) -> bool:
             info = self.locals["infos"][0]
             self.primitive_steps += int(info.get("option_steps", 1))
+            self.model.primitive_steps = self.primitive_steps
             if self.locals["dones"][0]:
                 self.episodes += 1
                 if not info.get("TimeLimit.truncated", False):
@@ -68,22 +99,26 @@ def greedy_goal_rate(model, env, episodes: int, seed: int) -> float:
     return reached / episodes
 
 
-def run(env_id: str, options, seed: int, budget: int) -> dict:
+def run(env_id: str, agent: str, options, seed: int, budget: int) -> dict:
     import gymnasium as gym
     import torch
     from stable_baselines3 import DQN
 
     import covering
+    from covering.sb3 import SMDPReplayBuffer
 
     torch.set_num_threads(1)
+    gamma = ZOO_DQN["gamma"] if agent in ("dco-clock", "dco-smdp") else 0.99
 
     def make():
         env = gym.make(env_id)
-        return env if options is None else covering.OptionsWrapper(env, options,
-                                                                   unavailable="step")
+        return env if agent == "flat" else covering.OptionsWrapper(
+            env, options, gamma=gamma, unavailable="step")
 
     started = time.perf_counter()
-    model = DQN("MlpPolicy", make(), seed=seed, verbose=0, device="cpu", **ZOO_DQN)
+    learner = DQN if agent == "dco" else primitive_clock_dqn()
+    extra = {"replay_buffer_class": SMDPReplayBuffer} if agent == "dco-smdp" else {}
+    model = learner("MlpPolicy", make(), seed=seed, verbose=0, device="cpu", **ZOO_DQN, **extra)
     tracker = goal_tracker(budget)
     model.learn(total_timesteps=budget, callback=tracker)
     return {"first_goal_step": tracker.first_goal, "goal_episodes": tracker.goals,
@@ -99,6 +134,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--steps", type=int, default=50000, help="primitive steps per run")
     parser.add_argument("--options", type=int, default=3)
+    parser.add_argument("--agents", nargs="+", choices=AGENTS, default=list(AGENTS))
     parser.add_argument("--out", default=None)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
@@ -112,9 +148,9 @@ def main() -> None:
         started = time.perf_counter()
         options = covering.discover(args.env, args.options, seed=seed)
         discovery = time.perf_counter() - started
-        for label, given in (("flat", None), (f"dco-{args.options}", options)):
-            row = {"seed": seed, "agent": label, **run(args.env, given, seed, args.steps)}
-            row["discovery_seconds"] = discovery if given is not None else None
+        for agent in args.agents:
+            row = {"seed": seed, "agent": agent, **run(args.env, agent, options, seed, args.steps)}
+            row["discovery_seconds"] = discovery if agent != "flat" else None
             rows.append(row)
             print(row, flush=True)
 
@@ -125,7 +161,7 @@ def main() -> None:
                 "first_goal_step_median": float(np.median(firsts)) if firsts else None,
                 "greedy_goal_rate_mean": float(np.mean([r["greedy_goal_rate"] for r in mine]))}
 
-    labels = ["flat", f"dco-{args.options}"]
+    labels = args.agents
     results = {"runs": rows, "summary": {label: summary(label) for label in labels}}
     lines = [f"SB3 DQN on {args.env}, {args.steps} primitive steps per run, seeds "
              f"{args.seeds}", "",
@@ -143,7 +179,8 @@ def main() -> None:
                      f"{'-' if median is None else f'{median:.0f}'} | "
                      f"{s['greedy_goal_rate_mean']:.2f} |")
     report(args.out, args.json, results, {"env": args.env, "steps": args.steps,
-                                          "seeds": args.seeds, "dqn": ZOO_DQN}, "\n".join(lines))
+                                          "seeds": args.seeds, "options": args.options,
+                                          "agents": args.agents, "dqn": ZOO_DQN}, "\n".join(lines))
 
 
 if __name__ == "__main__":

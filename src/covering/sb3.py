@@ -1,0 +1,62 @@
+"""Stable-Baselines3 on options, as an SMDP: `SMDPReplayBuffer` makes SB3's off-policy learners
+(DQN, and SAC or TD3 where the options are the actions) bootstrap an option's k steps by
+gamma^k instead of gamma.
+
+    from stable_baselines3 import DQN
+    from covering.sb3 import SMDPReplayBuffer
+
+    wrapped = covering.OptionsWrapper(env, options, gamma=0.98)
+    model = DQN("MlpPolicy", wrapped, gamma=0.98, replay_buffer_class=SMDPReplayBuffer)
+
+`OptionsWrapper` returns an option's discounted sum of rewards as one reward and its discount
+gamma^k in `info["discount"]`. SB3's DQN alone would bootstrap that transition by gamma,
+as if the option were one step: an option of k steps then looks k - 1 steps of discounting
+closer to what it leads to than it is. The buffer stores each transition's `info["discount"]`
+and hands it to the learner (SB3's `ReplayBufferSamples.discounts`, which its n-step returns
+use since 2.7), so the target is r + gamma^k max_a Q(s', a), the SMDP Q-learning target
+(Sutton, Precup & Singh 1999). Give the wrapper and the learner the same gamma.
+
+Needs the `sb3` extra: `pip install 'covering-options[sb3]'`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+try:
+    from stable_baselines3.common.buffers import ReplayBuffer
+except ImportError as error:   # pragma: no cover - the message is the point
+    raise ImportError("covering.sb3 needs Stable-Baselines3: pip install "
+                      "'covering-options[sb3]'") from error
+
+
+class SMDPReplayBuffer(ReplayBuffer):
+    """SB3's replay buffer, holding each transition's discount gamma^k from
+    `OptionsWrapper`'s `info["discount"]` (module docstring). A transition without one is an
+    error: the environment is not an `OptionsWrapper`."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.discounts = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
+
+    def add(self, obs: np.ndarray, next_obs: np.ndarray, action: np.ndarray,
+            reward: np.ndarray, done: np.ndarray, infos: list[dict[str, Any]]) -> None:
+        if not all("discount" in info for info in infos):
+            raise ValueError("SMDPReplayBuffer needs info['discount'] (gamma^k) from each "
+                             "step: wrap the environment in covering.OptionsWrapper")
+        self.discounts[self.pos] = [info["discount"] for info in infos]
+        super().add(obs, next_obs, action, reward, done, infos)
+
+    def _get_samples(self, batch_inds: np.ndarray, env=None):
+        # SB3 draws which env each sample comes from inside _get_samples, from numpy's global
+        # generator: replay that one draw to read the discounts of the same samples.
+        state = np.random.get_state()  # noqa: NPY002 (SB3's own generator)
+        samples = super()._get_samples(batch_inds, env=env)
+        after = np.random.get_state()  # noqa: NPY002 (SB3's own generator)
+        np.random.set_state(state)  # noqa: NPY002 (SB3's own generator)
+        env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))  # noqa: NPY002 (SB3's own generator)
+        np.random.set_state(after)  # noqa: NPY002 (SB3's own generator)
+        discounts = self.discounts[batch_inds, env_indices].reshape(-1, 1)
+        return samples._replace(discounts=self.to_torch(discounts))

@@ -1,0 +1,69 @@
+"""covering.sb3: SB3's replay buffer carrying each option's gamma^k to the learner, checked
+on samples whose discounts are known by construction, and on DQN over the corridor's option."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3 import DQN  # noqa: E402
+from stable_baselines3.common.buffers import ReplayBuffer  # noqa: E402
+
+from covering.sb3 import SMDPReplayBuffer  # noqa: E402
+from covering.wrappers import OptionsWrapper  # noqa: E402
+from tests.test_wrappers import column, corridor, walk_right  # noqa: E402
+
+SPACE = gym.spaces.Box(-10, 10, (1,), dtype=np.float32)
+
+
+def filled(buffer_class, n_envs: int = 2):
+    """Transitions whose reward r (per env) has discount r / 100 and observation r."""
+    buffer = buffer_class(50, SPACE, gym.spaces.Discrete(3), device="cpu", n_envs=n_envs)
+    for t in range(40):
+        rewards = np.array([t + 0.5 * e for e in range(n_envs)], dtype=np.float32)
+        infos = [{"discount": r / 100} for r in rewards]
+        buffer.add(rewards[:, None], rewards[:, None], np.zeros((n_envs, 1)), rewards,
+                   np.zeros(n_envs), infos)
+    return buffer
+
+
+def test_each_sample_carries_its_own_discount_and_numpy_draws_stay_as_sb3s():
+    buffer = filled(SMDPReplayBuffer)
+    np.random.seed(3)  # noqa: NPY002 (SB3's own generator)
+    samples = buffer.sample(64)
+    after = np.random.get_state()[1].copy()  # noqa: NPY002 (SB3's own generator)
+    rewards = samples.rewards.numpy().ravel()
+    assert len(set(rewards)) > 10                        # both envs, many steps
+    np.testing.assert_allclose(samples.discounts.numpy().ravel(), rewards / 100, rtol=1e-6)
+    np.testing.assert_array_equal(samples.observations.numpy().ravel(), rewards)
+    np.random.seed(3)  # noqa: NPY002 (SB3's own generator)
+    plain = filled(ReplayBuffer).sample(64)
+    assert plain.discounts is None
+    np.testing.assert_array_equal(plain.rewards.numpy(), samples.rewards.numpy())
+    np.testing.assert_array_equal(np.random.get_state()[1], after)  # noqa: NPY002 (SB3's own generator)
+
+
+def test_a_step_without_a_discount_is_refused():
+    buffer = SMDPReplayBuffer(10, SPACE, gym.spaces.Discrete(3), device="cpu")
+    with pytest.raises(ValueError, match="covering.OptionsWrapper"):
+        buffer.add(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1),
+                   np.zeros(1), [{}])
+
+
+def test_dqn_over_an_option_stores_gamma_to_the_k():
+    torch.set_num_threads(1)
+    env = OptionsWrapper(corridor(), [walk_right(until=4)], gamma=0.9, unavailable="step")
+    model = DQN("MlpPolicy", env, gamma=0.9, replay_buffer_class=SMDPReplayBuffer,
+                learning_starts=50, train_freq=4, seed=0, device="cpu")
+    model.learn(200)
+    buffer = model.replay_buffer
+    stored = slice(0, buffer.pos)
+    discounts = buffer.discounts[stored, 0]
+    picked_option = buffer.actions[stored, 0, 0] == 4
+    # the option walks from its column to column 4 (or one step where it cannot start)
+    steps = np.maximum(4 - column(buffer.observations[stored, 0]), 1)
+    np.testing.assert_allclose(discounts[picked_option], 0.9 ** steps[picked_option], rtol=1e-6)
+    np.testing.assert_allclose(discounts[~picked_option], 0.9, rtol=1e-6)
+    assert picked_option.any() and (steps[picked_option] > 1).any()
