@@ -2,7 +2,7 @@
 primitive steps (issue 14's proof that the options work outside this package).
 
 Per seed: `covering.discover(ENV, 3, seed=seed)` (the generic path and its defaults), then
-SB3's DQN (rl-baselines3-zoo's MountainCar-v0 settings) learns on the plain environment and
+SB3's DQN (rl-baselines3-zoo's MountainCar-v0 settings, or PINBALL_DQN) learns on the plain environment and
 on `covering.OptionsWrapper(env, options, unavailable="step")` for the same --steps primitive
 steps (an option's run counts all its steps; the wrapper's episodes keep the inner time
 limit). The agents (--agents):
@@ -42,6 +42,13 @@ ZOO_DQN = {"learning_rate": 4e-3, "batch_size": 128, "buffer_size": 10000,
            "learning_starts": 1000, "gamma": 0.98, "target_update_interval": 600,
            "train_freq": 16, "gradient_steps": 8, "exploration_fraction": 0.2,
            "exploration_final_eps": 0.07, "policy_kwargs": {"net_arch": [256, 256]}}
+# Pinball has no zoo entry: SB3's DQN defaults for a small vector task (no Atari-sized buffer
+# or target period), the paper's gamma, and the exploration schedule of the zoo's above
+PINBALL_DQN = {"learning_rate": 5e-4, "batch_size": 64, "buffer_size": 100000,
+               "learning_starts": 1000, "gamma": 0.99, "target_update_interval": 1000,
+               "train_freq": 4, "gradient_steps": 1, "exploration_fraction": 0.2,
+               "exploration_final_eps": 0.05, "policy_kwargs": {"net_arch": [256, 256]}}
+DQN_SETTINGS = {"MountainCar-v0": ZOO_DQN, "covering/Pinball-v0": PINBALL_DQN}
 
 
 AGENTS = ("flat", "dco", "dco-clock", "dco-smdp")
@@ -99,7 +106,7 @@ def greedy_goal_rate(model, env, episodes: int, seed: int) -> float:
     return reached / episodes
 
 
-def run(env_id: str, agent: str, options, seed: int, budget: int) -> dict:
+def run(env_id: str, agent: str, options, seed: int, budget: int, settings: dict) -> dict:
     import gymnasium as gym
     import torch
     from stable_baselines3 import DQN
@@ -108,7 +115,7 @@ def run(env_id: str, agent: str, options, seed: int, budget: int) -> dict:
     from covering.sb3 import SMDPReplayBuffer
 
     torch.set_num_threads(1)
-    gamma = ZOO_DQN["gamma"] if agent in ("dco-clock", "dco-smdp") else 0.99
+    gamma = settings["gamma"] if agent in ("dco-clock", "dco-smdp") else 0.99
 
     def make():
         env = gym.make(env_id)
@@ -118,7 +125,8 @@ def run(env_id: str, agent: str, options, seed: int, budget: int) -> dict:
     started = time.perf_counter()
     learner = DQN if agent == "dco" else primitive_clock_dqn()
     extra = {"replay_buffer_class": SMDPReplayBuffer} if agent == "dco-smdp" else {}
-    model = learner("MlpPolicy", make(), seed=seed, verbose=0, device="cpu", **ZOO_DQN, **extra)
+    model = learner("MlpPolicy", make(), seed=seed, verbose=0, device="cpu", **settings,
+                    **extra)
     tracker = goal_tracker(budget)
     model.learn(total_timesteps=budget, callback=tracker)
     return {"first_goal_step": tracker.first_goal, "goal_episodes": tracker.goals,
@@ -143,13 +151,19 @@ def main() -> None:
 
     import covering
 
+    if args.env not in DQN_SETTINGS:
+        parser.error(f"no DQN settings for {args.env}: the benchmark has "
+                     f"{', '.join(DQN_SETTINGS)}")
+    settings = DQN_SETTINGS[args.env]
+
     rows = []
     for seed in args.seeds:
         started = time.perf_counter()
         options = covering.discover(args.env, args.options, seed=seed)
         discovery = time.perf_counter() - started
         for agent in args.agents:
-            row = {"seed": seed, "agent": agent, **run(args.env, agent, options, seed, args.steps)}
+            row = {"seed": seed, "agent": agent, **run(args.env, agent, options, seed, args.steps,
+                                                       settings)}
             row["discovery_seconds"] = discovery if agent != "flat" else None
             rows.append(row)
             print(row, flush=True)
@@ -180,7 +194,7 @@ def main() -> None:
                      f"{s['greedy_goal_rate_mean']:.2f} |")
     report(args.out, args.json, results, {"env": args.env, "steps": args.steps,
                                           "seeds": args.seeds, "options": args.options,
-                                          "agents": args.agents, "dqn": ZOO_DQN}, "\n".join(lines))
+                                          "agents": args.agents, "dqn": settings}, "\n".join(lines))
 
 
 if __name__ == "__main__":
