@@ -2,10 +2,10 @@
 primitive steps (issue 14's proof that the options work outside this package).
 
 Per seed: `covering.discover(ENV, 3, seed=seed)` (the generic path and its defaults), then
-SB3's DQN (rl-baselines3-zoo's MountainCar-v0 settings, or PINBALL_DQN) learns on the plain environment and
-on `covering.OptionsWrapper(env, options, unavailable="step")` for the same --steps primitive
-steps (an option's run counts all its steps; the wrapper's episodes keep the inner time
-limit). The agents (--agents):
+SB3's DQN (rl-baselines3-zoo's MountainCar-v0 settings, or PINBALL_DQN) learns on the plain
+environment and on `covering.OptionsWrapper(env, options, unavailable="step")` for the same
+--steps primitive steps (an option's run counts all its steps; the wrapper's episodes keep the
+inner time limit). The agents (--agents):
 
     flat        DQN on the plain environment
     dco         DQN on the wrapper as SB3 has it: its schedules (epsilon) run on decisions, so
@@ -16,6 +16,10 @@ limit). The agents (--agents):
                 wrapper's gamma the learner's
     dco-smdp    dco-clock, and each transition bootstrapped by gamma^k
                 (`covering.sb3.SMDPReplayBuffer`): SMDP Q-learning
+
+learning_starts, train_freq and target_update_interval count decisions in every agent (one
+transition, one decision): with options, the first updates come after more primitive steps,
+and there are fewer updates per primitive step, as many per transition.
 
 For flat, PrimitiveClockDQN is SB3's DQN exactly (one decision, one primitive step). Reported
 per run: the primitive step at which an episode first reached the goal (the environment's
@@ -79,6 +83,7 @@ def goal_tracker(budget: int):
             self.primitive_steps, self.first_goal, self.goals, self.episodes = 0, None, 0, 0
 
         def _on_step(self) -> bool:
+            assert self.model.n_envs == 1, "the tracker counts one environment's steps"
             info = self.locals["infos"][0]
             self.primitive_steps += int(info.get("option_steps", 1))
             self.model.primitive_steps = self.primitive_steps
@@ -124,7 +129,9 @@ def run(env_id: str, agent: str, options, seed: int, budget: int, settings: dict
 
     started = time.perf_counter()
     learner = DQN if agent == "dco" else primitive_clock_dqn()
-    extra = {"replay_buffer_class": SMDPReplayBuffer} if agent == "dco-smdp" else {}
+    extra = ({"replay_buffer_class": SMDPReplayBuffer,
+              "replay_buffer_kwargs": {"gamma": settings["gamma"]}} if agent == "dco-smdp"
+             else {})
     model = learner("MlpPolicy", make(), seed=seed, verbose=0, device="cpu", **settings,
                     **extra)
     tracker = goal_tracker(budget)

@@ -2,6 +2,8 @@
 the left end, goal at the right end (reward 1 there, -0.1 a step elsewhere), and an option
 that walks right until the fourth cell."""
 
+import pickle
+
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -48,6 +50,9 @@ def test_an_option_returns_its_discounted_sum_and_what_happened():
     np.testing.assert_allclose(steps["reward"], [-0.1] * 3)
     assert list(steps) == ["obs", "action", "reward", "next_obs", "terminated", "truncated"]
     assert not steps["obs"].flags.writeable and "3 steps" in repr(steps)
+    again = pickle.loads(pickle.dumps(info["transitions"]))      # as a SubprocVecEnv sends it
+    np.testing.assert_array_equal(again["next_obs"], steps["next_obs"])
+    assert not again["reward"].flags.writeable
 
 
 def test_primitive_actions_pass_through_and_the_goal_ends_an_option():
@@ -120,7 +125,7 @@ def test_bad_input_gets_one_line_errors():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="0-3 are the primitives, 4-4 the options"):
         env.step(5)
-    for bad in (-1, 1.5, "1", np.array([1, 2])):
+    for bad in (-1, 1.5, "1", True, np.array([1, 2])):
         with pytest.raises(ValueError, match="is not one of this wrapper's 5"):
             env.step(bad)
     assert env.step(np.int64(1))[4]["option"] is None and env.step(np.array(4))[4]["option"] == 0

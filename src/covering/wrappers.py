@@ -124,7 +124,8 @@ class OptionsWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _action_index(self, action) -> int:
         value = np.asarray(action).item() if np.ndim(action) == 0 else None
-        whole = isinstance(value, (int, float)) and float(value).is_integer()
+        whole = (isinstance(value, (int, float)) and not isinstance(value, bool)
+                 and float(value).is_integer())
         index = int(value) if whole else None
         if index is None or not self.action_space.contains(index):
             raise ValueError(
@@ -155,7 +156,10 @@ class OptionTransitions(Mapping):
     """An option's primitive steps as arrays, one row per step: obs, action, reward,
     next_obs, terminated, truncated. The steps are kept as `run_option` recorded them and
     stacked on the first read; obs and next_obs are views of one array of the k + 1
-    observations the option passed through."""
+    observations the option passed through. Like any record of an environment's
+    observations, it needs each step's observation to be a new array (Gymnasium's
+    convention), not one the environment overwrites in place. It pickles as its arrays (a
+    SubprocVecEnv sends it so), and they come back read-only (obs and next_obs as copies)."""
 
     KEYS = ("obs", "action", "reward", "next_obs", "terminated", "truncated")
 
@@ -180,6 +184,9 @@ class OptionTransitions(Mapping):
     def __getitem__(self, key: str) -> np.ndarray:
         return self._stacked()[key]
 
+    def __reduce__(self):
+        return _stacked_transitions, (self._stacked(),)
+
     def __iter__(self) -> Iterator[str]:
         return iter(self.KEYS)
 
@@ -189,3 +196,12 @@ class OptionTransitions(Mapping):
     def __repr__(self) -> str:
         steps = len(self._steps) if self._steps is not None else len(self._arrays["reward"])
         return f"OptionTransitions({steps} steps: {', '.join(self.KEYS)})"
+
+
+def _stacked_transitions(arrays: dict) -> OptionTransitions:
+    """An `OptionTransitions` from its stacked arrays (unpickling), read-only again."""
+    transitions = OptionTransitions([])
+    transitions._steps, transitions._arrays = None, dict(arrays)
+    for array in transitions._arrays.values():
+        array.flags.writeable = False
+    return transitions
