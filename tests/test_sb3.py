@@ -11,7 +11,7 @@ pytest.importorskip("stable_baselines3")
 from stable_baselines3 import DQN  # noqa: E402
 from stable_baselines3.common.buffers import ReplayBuffer  # noqa: E402
 
-from covering.sb3 import SMDPReplayBuffer  # noqa: E402
+from covering.sb3 import SMDPReplayBuffer, smdp_kwargs  # noqa: E402
 from covering.wrappers import OptionsWrapper  # noqa: E402
 from tests.test_wrappers import column, corridor, walk_right  # noqa: E402
 
@@ -62,6 +62,8 @@ def test_bad_steps_and_spaces_are_refused():
         buffer.add(*step, [{"discount": 0.99**3, "option_steps": 3}])
     buffer.add(*step, [{"discount": 0.9**3, "option_steps": 3}])
     assert buffer.discounts[0, 0] == pytest.approx(0.729)
+    with pytest.raises(TypeError, match="holds no covering.OptionsWrapper"):
+        smdp_kwargs(corridor())
     with pytest.raises(TypeError, match="FlattenObservation"):
         SMDPReplayBuffer(10, gym.spaces.Dict({"x": SPACE}), gym.spaces.Discrete(3))
 
@@ -69,9 +71,11 @@ def test_bad_steps_and_spaces_are_refused():
 def test_dqn_over_an_option_stores_gamma_to_the_k():
     torch.set_num_threads(1)
     env = OptionsWrapper(corridor(), [walk_right(until=4)], gamma=0.9, unavailable="step")
-    model = DQN("MlpPolicy", env, gamma=0.9, replay_buffer_class=SMDPReplayBuffer,
-                replay_buffer_kwargs={"gamma": 0.9}, learning_starts=50, train_freq=4, seed=0,
-                device="cpu")
+    kwargs = smdp_kwargs(gym.wrappers.RecordEpisodeStatistics(env))
+    assert kwargs == {"gamma": 0.9, "replay_buffer_class": SMDPReplayBuffer,
+                      "replay_buffer_kwargs": {"gamma": 0.9}}
+    model = DQN("MlpPolicy", env, learning_starts=50, train_freq=4, seed=0, device="cpu",
+                **kwargs)
     model.learn(200)
     buffer = model.replay_buffer
     stored = slice(0, buffer.pos)

@@ -6,8 +6,9 @@ bootstrap an option's k steps by gamma^k instead of gamma.
     from covering.sb3 import SMDPReplayBuffer
 
     wrapped = covering.OptionsWrapper(env, options, gamma=0.98)
-    model = DQN("MlpPolicy", wrapped, gamma=0.98, replay_buffer_class=SMDPReplayBuffer,
-                replay_buffer_kwargs={"gamma": 0.98})
+    model = DQN("MlpPolicy", wrapped, **smdp_kwargs(wrapped))
+    # the same as gamma=0.98, replay_buffer_class=SMDPReplayBuffer,
+    #             replay_buffer_kwargs={"gamma": 0.98}
 
 `OptionsWrapper` returns an option's discounted sum of rewards as one reward and its discount
 gamma^k in `info["discount"]`. SB3's DQN alone would bootstrap that transition by gamma,
@@ -37,6 +38,23 @@ try:
 except ImportError as error:   # pragma: no cover - the message is the point
     raise ImportError("covering.sb3 needs Stable-Baselines3: pip install "
                       "'covering-options[sb3]'") from error
+
+
+def smdp_kwargs(wrapped) -> dict:
+    """The keyword arguments that make an SB3 DQN on `wrapped` (an `OptionsWrapper`, or a
+    wrapper around one) an SMDP learner: the wrapper's gamma, and `SMDPReplayBuffer` checking
+    it."""
+    from covering.wrappers import OptionsWrapper
+
+    options_wrapper = wrapped
+    while not isinstance(options_wrapper, OptionsWrapper):
+        if not hasattr(options_wrapper, "env"):
+            raise TypeError(f"{wrapped!r} holds no covering.OptionsWrapper: wrap the "
+                            "environment in one first")
+        options_wrapper = options_wrapper.env
+    gamma = options_wrapper.gamma
+    return {"gamma": gamma, "replay_buffer_class": SMDPReplayBuffer,
+            "replay_buffer_kwargs": {"gamma": gamma}}
 
 
 class SMDPReplayBuffer(ReplayBuffer):
