@@ -11,7 +11,7 @@ def test_api_reference_builds_with_the_entry_points(tmp_path):
     pages = {p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*.html")}
     for page in ("covering.html", "covering/wrappers.html", "covering/gym_discovery.html",
                  "covering/saved_options.html", "covering/options.html",
-                 "covering/eigenfunction.html", "covering/envs.html"):
+                 "covering/eigenfunction.html", "covering/envs.html", "covering/sb3.html"):
         assert page in pages, page
     wrapper = (tmp_path / "covering" / "wrappers.html").read_text()
     assert "OptionsWrapper" in wrapper and "action_masks" in wrapper
