@@ -150,6 +150,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=50000, help="primitive steps per run")
     parser.add_argument("--options", type=int, default=3)
     parser.add_argument("--agents", nargs="+", choices=AGENTS, default=list(AGENTS))
+    parser.add_argument("--epsilon", type=float, default=None,
+                        help="a constant exploration rate instead of the settings' decay "
+                             "from 1 (the paper's agents: 0.05)")
     parser.add_argument("--out", default=None)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
@@ -161,7 +164,12 @@ def main() -> None:
     if args.env not in DQN_SETTINGS:
         parser.error(f"no DQN settings for {args.env}: the benchmark has "
                      f"{', '.join(DQN_SETTINGS)}")
-    settings = DQN_SETTINGS[args.env]
+    settings = dict(DQN_SETTINGS[args.env])
+    if args.epsilon is not None:
+        if not 0 <= args.epsilon <= 1:
+            parser.error(f"--epsilon must be in [0, 1], got {args.epsilon}")
+        settings.update(exploration_initial_eps=args.epsilon,
+                        exploration_final_eps=args.epsilon)
 
     rows = []
     for seed in args.seeds:
