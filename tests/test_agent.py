@@ -208,3 +208,34 @@ def test_the_agent_sends_its_primitives_and_option_actions_as_they_are():
     run_episode(TimeLimit(Recorder(), max_episode_steps=3), agent, np.random.default_rng(0))
     np.testing.assert_array_equal(sent[0], [0.5, 0.25])
     np.testing.assert_array_equal(sent[1], [0.5, 0.25])
+
+
+def test_the_pick_log_records_where_each_option_run_started_and_ended():
+    """With `agent.picks` a list, each option run is logged: the option, the episode's step
+    it began at, how long it ran, whether it arrived, and the obs and info at both ends."""
+    from covering.agent import Pick
+
+    class Reporting(Corridor):
+        def reset(self, *, seed=None, options=None):
+            obs, _ = super().reset(seed=seed)
+            return obs, {"x": self.x}
+
+        def step(self, action):
+            *out, _ = super().step(action)
+            return *out, {"x": self.x}
+
+    agent = agent_that_picks_the_option(go_right_until(3.0))
+    agent.high.q.weights[:] = [[0.0], [0.5], [1.0]]   # the option while it is available, then right
+    env = TimeLimit(Reporting(), max_episode_steps=100)
+    unlogged = run_episode(env, agent, np.random.default_rng(0), learn=False)
+    assert agent.picks is None                        # off unless asked for
+    agent.picks = []
+    result = run_episode(env, agent, np.random.default_rng(0), learn=False)
+    assert result == unlogged                         # logging changes nothing
+    assert result.terminated and result.steps == 5
+    (pick,) = agent.picks                             # x = 0 -> 3, then right twice
+    assert isinstance(pick, Pick)
+    assert (pick.option, pick.at_step, pick.steps, pick.reached, pick.cut) == (1, 0, 3, True,
+                                                                                False)
+    assert pick.start_obs[0] == 0.0 and pick.end_obs[0] == 3.0
+    assert pick.start_info == {"x": 0.0} and pick.end_info == {"x": 3.0}

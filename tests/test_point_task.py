@@ -131,3 +131,27 @@ def test_a_diayn_run_gives_its_skills_to_the_high_level(tmp_path):
     assert 0 <= run["metrics"]["diayn_accuracy"] <= 1
     assert run["metrics"]["option2_picked"] >= 0 and "option3_picked" not in run["metrics"]
     assert np.load(run["dir"] / "skills" / "walks.npy").shape[1:] == (41, 7)
+
+
+def test_picks_csv_logs_each_option_run_the_agent_made(sweep_dir):
+    """picks.csv: one row per option run, agreeing with options.csv's counts, with where the
+    robot and the block were at both ends and whether the robot had fallen."""
+    import csv
+
+    for run in load_results(sweep_dir).runs:
+        if run["labels"]["agent"] not in ("dco-2", "dco-2-cap5"):
+            continue
+        with open(run["dir"] / "options.csv") as f:
+            counts = list(csv.DictReader(f))
+        with open(run["dir"] / "picks.csv") as f:
+            picks = list(csv.DictReader(f))
+        assert sum(int(r["picked"]) for r in counts) == len(picks) > 0
+        for option in (1, 2):
+            mine = [p for p in picks if int(p["option"]) == option]
+            assert sum(int(p["reached"]) for p in mine) == sum(
+                int(r["reached"]) for r in counts if int(r["option"]) == option)
+        assert list(picks[0]) == [
+            "episode", "option", "at_step", "steps", "reached", "cut",
+            "start_x", "start_y", "start_block_x", "start_block_y", "start_fell",
+            "end_x", "end_y", "end_block_x", "end_block_y", "end_fell"]
+        assert all(int(p["steps"]) >= 1 and p["start_fell"] in "01" for p in picks)

@@ -54,6 +54,24 @@ class OptionRecord:
 
 
 @dataclass(frozen=True)
+class Pick:
+    """One run of an option the agent picked (`HierarchicalAgent.picks`, when it is a list):
+    which option (from 1), after how many primitive steps of the episode, how long it ran,
+    whether it reached its termination set or was cut short by the goal or the time limit,
+    and the observations and env infos where it started and ended."""
+
+    option: int
+    at_step: int
+    steps: int
+    reached: bool
+    cut: bool
+    start_obs: np.ndarray
+    end_obs: np.ndarray
+    start_info: dict
+    end_info: dict
+
+
+@dataclass(frozen=True)
 class EpisodeResult:
     episode_return: float
     steps: int
@@ -151,6 +169,8 @@ class HierarchicalAgent:
         self.n_primitives = len(self.primitives)
         self.options = tuple(options)
         self.records = [OptionRecord() for _ in self.options]
+        self.picks: list[Pick] | None = None
+        """Set to a list to have `run_episode` append a `Pick` for every option it runs."""
 
     @classmethod
     def fourier(cls, basis: FourierBasis, n_primitives: int, options: tuple[Option, ...] = (),
@@ -224,25 +244,35 @@ def run_episode(env, agent: HierarchicalAgent, rng: np.random.Generator, *,
     True when it changed the agent's options (online discovery adds them there)."""
     high = agent.high
     gamma = high.gamma
-    obs, _ = env.reset(seed=seed)
+    picks = agent.picks
+    obs, info = env.reset(seed=seed)
     features, available = high.features(obs), agent.available(obs)
     episode_return, steps, decisions = 0.0, 0, 0
     while True:
         choice = high.act(features, available, rng)
         decisions += 1
         if choice < agent.n_primitives:
-            next_obs, reward, terminated, truncated, _ = env.step(agent.primitives[choice])
+            next_obs, reward, terminated, truncated, next_info = env.step(
+                agent.primitives[choice])
             discounted, tau = reward, 1
             episode_return += reward
         else:
-            record = agent.records[choice - agent.n_primitives]
+            index = choice - agent.n_primitives
+            record = agent.records[index]
+            trail = []   # the option's steps, kept only for `picks`
             next_obs, discounted, total, tau, terminated, truncated, reached = run_option(
-                env, agent.options[choice - agent.n_primitives], obs, gamma, rng)
+                env, agent.options[index], obs, gamma, rng,
+                on_step=None if picks is None else trail.append)
+            cut = not reached and (terminated or truncated)
             record.picked += 1
             record.reached += int(reached)
-            record.cut += int(not reached and (terminated or truncated))
+            record.cut += int(cut)
             record.steps += tau
             episode_return += total
+            next_info = trail[-1][6] if trail else info
+            if picks is not None:
+                picks.append(Pick(index + 1, steps, tau, bool(reached), bool(cut), obs,
+                                  next_obs, info, next_info))
         steps += tau
         next_features, next_available = high.features(next_obs), agent.available(next_obs)
         if learn:
@@ -252,4 +282,4 @@ def run_episode(env, agent: HierarchicalAgent, rng: np.random.Generator, *,
             next_available = agent.available(next_obs)
         if terminated or truncated:
             return EpisodeResult(episode_return, steps, bool(terminated), decisions)
-        obs, features, available = next_obs, next_features, next_available
+        obs, info, features, available = next_obs, next_info, next_features, next_available

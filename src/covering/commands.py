@@ -5,8 +5,6 @@
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +21,7 @@ from covering.eigenfunction import train_eigenfunction
 from covering.envs.grid import cell_observations
 from covering.envs.gridmap import GridMap, MapError, load_map
 from covering.grid_discovery import coverage_pair, discover_grid_options, mean_ci95
-from covering.io import atomic_write_json, atomic_write_text
+from covering.io import atomic_write_csv, atomic_write_json
 from covering.sampling import sample_grid_transitions
 from covering.spectral import (
     augmented_lambda2,
@@ -84,12 +82,9 @@ def run_eigen(grid: GridMap, *, eigen: EigenConfig = EigenConfig(),
     if output is not None:
         out = Path(output)
         f.save(out)
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(["row", "col", "f"])
-        for (row, col), value in zip(grid.cells, values, strict=True):
-            writer.writerow([int(row), int(col), repr(float(value))])
-        atomic_write_text(out / "eigenfunction.csv", buffer.getvalue())
+        atomic_write_csv(out / "eigenfunction.csv", ["row", "col", "f"],
+                         [[int(row), int(col), repr(float(value))]
+                          for (row, col), value in zip(grid.cells, values, strict=True)])
         atomic_write_json(out / "config.json", {
             "command": "eigen", "map": grid.name, "obs": obs, "seed": seed,
             "eigen": to_dict(eigen), "sample": to_dict(sample), "result": result})

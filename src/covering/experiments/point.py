@@ -138,7 +138,8 @@ def point_task(config: PointRunConfig, seed: int, ctx) -> dict:
             build = capped_builder(build, config.option_steps)
         online = OnlineDiscovery(agent, build, config.options, config.online, started=started)
     summary.update(learn_task(env, agent, rng, ctx, episodes=config.episodes, seed=seed,
-                              pretraining=pretraining, started=started, online=online))
+                              pretraining=pretraining, started=started, online=online,
+                              pick_row=point_pick_row))
     if online is not None and online.found:
         summary["thresholds"] = [d.option.threshold for d in online.found]
         if ctx.directory is not None:
@@ -175,6 +176,24 @@ def point_skill_options(config: PointRunConfig, observe_block: bool, seed: int, 
         options = tuple(capped(o, config.option_steps) for o in options)
     envs = [make_env() for _ in range(config.diayn.parallel)]
     return options, skill_record(skills, envs, seed, ctx.directory)
+
+
+def point_pick_row(pick) -> dict:
+    """picks.csv's row for one option run (`covering.agent.Pick`): where the robot (and the
+    block, where it is observed) stood when the option started and ended, and whether the
+    robot had fallen into the chasm by then (PointFall; always 0 elsewhere)."""
+    from covering.envs.point.env import OBS_SIZE
+
+    row = {"option": pick.option, "at_step": pick.at_step, "steps": pick.steps,
+           "reached": int(pick.reached), "cut": int(pick.cut)}
+    for when, obs, info in (("start", pick.start_obs, pick.start_info),
+                            ("end", pick.end_obs, pick.end_info)):
+        row[f"{when}_x"], row[f"{when}_y"] = (round(float(v), 4) for v in obs[:2])
+        if len(obs) > OBS_SIZE:
+            row[f"{when}_block_x"], row[f"{when}_block_y"] = (
+                round(float(v), 4) for v in obs[OBS_SIZE:OBS_SIZE + 2])
+        row[f"{when}_fell"] = int(bool(info.get("fell", False)))
+    return row
 
 
 def capped_builder(build, steps: int):

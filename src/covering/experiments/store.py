@@ -17,10 +17,8 @@ and reruns from the start.
 from __future__ import annotations
 
 import contextlib
-import csv
 import datetime
 import fcntl
-import io
 import os
 import platform
 import shutil
@@ -33,7 +31,13 @@ from covering.blas import VARIABLE as BLAS_VARIABLE
 from covering.blas import cpu_model
 from covering.config import from_dict
 from covering.experiments.registry import RunContext, get_task
-from covering.io import CheckpointError, atomic_write_json, atomic_write_text, read_json
+from covering.io import (
+    CheckpointError,
+    atomic_write_csv,
+    atomic_write_json,
+    atomic_write_text,
+    read_json,
+)
 
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
               "NUMBA_NUM_THREADS": "1"}
@@ -142,13 +146,8 @@ class ResultsStore:
 
 
 def _write_metrics(path: Path, columns: tuple[str, ...], rows: list[dict]) -> None:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns)
-    for row in rows:
-        writer.writerow([repr(float(row[c])) if isinstance(row[c], float) else row[c]
-                         for c in columns])
-    atomic_write_text(path, buffer.getvalue())
+    atomic_write_csv(path, columns, [[repr(float(row[c])) if isinstance(row[c], float) else row[c]
+                                      for c in columns] for row in rows])
 
 
 def execute_run(task_name: str, config_dict: dict, seed: int, run_id: str, labels: dict,
