@@ -152,6 +152,7 @@ def test_picks_csv_logs_each_option_run_the_agent_made(sweep_dir):
                 int(r["reached"]) for r in counts if int(r["option"]) == option)
         assert list(picks[0]) == [
             "episode", "option", "at_step", "steps", "reached", "cut",
-            "start_x", "start_y", "start_block_x", "start_block_y", "start_fell",
-            "end_x", "end_y", "end_block_x", "end_block_y", "end_fell"]
+            "start_x", "start_y", "start_block_x", "start_block_y", "start_block_z",
+            "start_fell", "end_x", "end_y", "end_block_x", "end_block_y", "end_block_z",
+            "end_fell"]
         assert all(int(p["steps"]) >= 1 and p["start_fell"] in "01" for p in picks)

@@ -180,7 +180,7 @@ def point_skill_options(config: PointRunConfig, observe_block: bool, seed: int, 
 
 def point_pick_row(pick) -> dict:
     """picks.csv's row for one option run (`covering.agent.Pick`): where the robot (and the
-    block, where it is observed) stood when the option started and ended, and whether the
+    block, x y z, where it is observed) stood when the option started and ended, and whether the
     robot had fallen into the chasm by then (PointFall; always 0 elsewhere)."""
     from covering.envs.point.env import OBS_SIZE
 
@@ -189,9 +189,8 @@ def point_pick_row(pick) -> dict:
     for when, obs, info in (("start", pick.start_obs, pick.start_info),
                             ("end", pick.end_obs, pick.end_info)):
         row[f"{when}_x"], row[f"{when}_y"] = (round(float(v), 4) for v in obs[:2])
-        if len(obs) > OBS_SIZE:
-            row[f"{when}_block_x"], row[f"{when}_block_y"] = (
-                round(float(v), 4) for v in obs[OBS_SIZE:OBS_SIZE + 2])
+        for axis, value in zip("xyz", obs[OBS_SIZE:], strict=False):
+            row[f"{when}_block_{axis}"] = round(float(value), 4)
         row[f"{when}_fell"] = int(bool(info.get("fell", False)))
     return row
 
