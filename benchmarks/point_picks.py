@@ -1,0 +1,99 @@
+"""Where the agent's option runs fail in the point tasks: from each run's picks.csv (one row per
+option run the agent made, `covering.experiments.point.point_pick_row`), per option, how many
+runs arrived in the option's termination set, split by the state they started from:
+
+- fallen: the robot was already in PointFall's chasm (it can never leave it; nothing an
+  option does there matters to the return);
+- bridge built: the block had already dropped into the chasm (PointFall);
+- at the start: the option was the episode's first decision;
+- elsewhere: every other run, standing, the block not dropped.
+
+The share that arrived from the start is what the runs' reach rate measures (20 tries); the
+other rows say how the options do where the agent picks them.
+
+    cd benchmarks && python point_picks.py ../runs/bridge-h64-60k-fall-picks/dco-3*_s0_* \
+        --out ../docs/results/point_fall_picks.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+from common import report
+from point_fall_f import DROPPED_BELOW
+
+GROUPS = ("fallen", "bridge built", "at the start", "elsewhere")
+
+
+def group_of(pick: dict) -> str:
+    if int(pick["start_fell"]):
+        return "fallen"
+    if "start_block_z" in pick and float(pick["start_block_z"]) < DROPPED_BELOW:
+        return "bridge built"
+    if int(pick["at_step"]) == 0:
+        return "at the start"
+    return "elsewhere"
+
+
+def tally(picks: list[dict]) -> dict:
+    """Per option and group: runs, arrivals, runs cut by the time limit or the goal, and the
+    median duration; plus the share of the option's steps spent in each group."""
+    out = {}
+    for option in sorted({int(p["option"]) for p in picks}):
+        mine = [p for p in picks if int(p["option"]) == option]
+        steps = sum(int(p["steps"]) for p in mine)
+        rows = {}
+        for group in GROUPS:
+            runs = [p for p in mine if group_of(p) == group]
+            if not runs:
+                continue
+            durations = [int(p["steps"]) for p in runs]
+            rows[group] = {
+                "runs": len(runs),
+                "reached": sum(int(p["reached"]) for p in runs),
+                "cut": sum(int(p["cut"]) for p in runs),
+                "median_steps": float(np.median(durations)),
+                "share_of_steps": sum(durations) / steps,
+                "fell_during": sum(int(p["end_fell"]) and not int(p["start_fell"])
+                                   for p in runs),
+            }
+        out[str(option)] = rows
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", help="run directories holding picks.csv")
+    parser.add_argument("--out")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    results, lines = {}, [
+        "| run | option | started | runs | arrived | cut | fell in during it "
+        "| median steps | share of the option's steps |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for run in args.runs:
+        path = Path(run) / "picks.csv"
+        if not path.is_file():
+            parser.error(f"{run} holds no picks.csv: give run directories of point runs "
+                         "made since picks.csv was added")
+        with open(path) as f:
+            picks = list(csv.DictReader(f))
+        summary = json.loads((Path(run) / "summary.json").read_text())
+        name = summary["run_id"]
+        results[name] = {"mean_return": summary["metrics"]["mean_return"],
+                         "options": tally(picks)}
+        for option, rows in results[name]["options"].items():
+            for group, row in rows.items():
+                lines.append(
+                    f"| {name} | {option} | {group} | {row['runs']} | {row['reached']} "
+                    f"({row['reached'] / row['runs']:.0%}) | {row['cut']} | {row['fell_during']} "
+                    f"| {row['median_steps']:.0f} | {row['share_of_steps']:.0%} |")
+    report(args.out, args.json, results, {"runs": args.runs}, "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
