@@ -5,6 +5,8 @@ runs arrived in the option's termination set, split by the state they started fr
 - fallen: the robot was already in PointFall's chasm (it can never leave it; nothing an
   option does there matters to the return);
 - bridge built: the block had already dropped into the chasm (PointFall);
+- block moved: the block was off its platform cell's centre by more than `MOVED_BEYOND`, not
+  dropped (pushed towards a wall, say, where no push can drop it any more);
 - at the start: the option was the episode's first decision;
 - elsewhere: every other run, standing, the block not dropped.
 
@@ -26,7 +28,11 @@ import numpy as np
 from common import report
 from point_fall_f import DROPPED_BELOW
 
-GROUPS = ("fallen", "bridge built", "at the start", "elsewhere")
+from covering.envs.point.layouts import LAYOUTS
+
+GROUPS = ("fallen", "bridge built", "block moved", "at the start", "elsewhere")
+MOVED_BEYOND = 1.0   # a cell is 4 wide
+BLOCK_HOME = np.array(LAYOUTS["fall"].centre(*LAYOUTS["fall"].cells("B")[0]))
 
 
 def group_of(pick: dict) -> str:
@@ -34,6 +40,10 @@ def group_of(pick: dict) -> str:
         return "fallen"
     if "start_block_z" in pick and float(pick["start_block_z"]) < DROPPED_BELOW:
         return "bridge built"
+    if "start_block_x" in pick and np.hypot(
+            float(pick["start_block_x"]) - BLOCK_HOME[0],
+            float(pick["start_block_y"]) - BLOCK_HOME[1]) > MOVED_BEYOND:
+        return "block moved"
     if int(pick["at_step"]) == 0:
         return "at the start"
     return "elsewhere"
