@@ -593,6 +593,44 @@ def test_build_option_leaves_trap_states_out_of_the_threshold_and_the_goal_rewar
     np.testing.assert_array_equal(call["reward"], [1, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1])
 
 
+def test_build_option_unrewarded_traps_keep_algorithm_1s_threshold():
+    # "unrewarded": beta' is the 30th percentile of all eleven f values, 0..10: 3.0; rows 1
+    # and 3 (next f 0 and 1) enter the set in a trap and earn nothing
+    data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
+    trapped = np.zeros(11, dtype=bool)
+    trapped[[1, 3]] = True
+    learner = RecordingLearner()
+    option, _ = build_option(data, StubEigenfunction(), 30, learner, orient="none",
+                             reward="goal", trapped=trapped, trap_handling="unrewarded")
+    assert option.threshold == pytest.approx(3.0)
+    (call,) = learner.calls
+    np.testing.assert_array_equal(call["terminal"], [1, 1, 0, 1, 0, 0, 0, 0, 0, 0, 1])
+    np.testing.assert_array_equal(call["reward"], [1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1])
+    with pytest.raises(ConfigError, match="trap_handling must be one of excluded, unrewarded"):
+        build_option(data, StubEigenfunction(), 30, learner, orient="none", reward="goal",
+                     trapped=trapped, trap_handling="ignored")
+
+
+def test_an_option_does_not_start_in_its_avoid_region():
+    data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
+
+    def beyond_7(obs):
+        return np.asarray(obs)[:, 0] > 7
+
+    option, _ = build_option(data, StubEigenfunction(), 30, RecordingLearner(), orient="none",
+                             avoid=beyond_7)
+    states = np.array([[1.0], [5.0], [8.0], [2.0]])
+    # the set is f < 3.0 (1 and 2); 8 lies in the avoided region
+    np.testing.assert_array_equal(option.termination(states), [1, 0, 0, 1])
+    np.testing.assert_array_equal(option.initiation(states), [0, 1, 0, 0])
+    assert option.avoid is beyond_7
+    from covering.options import capped
+
+    assert capped(option, 10).avoid is beyond_7
+    plain, _ = build_option(data, StubEigenfunction(), 30, RecordingLearner(), orient="none")
+    np.testing.assert_array_equal(plain.initiation(states), [0, 1, 1, 0])
+
+
 def test_build_option_refuses_a_bad_trap_mask():
     data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
     with pytest.raises(ConfigError, match="trapped must mark each of the 11 transitions"):

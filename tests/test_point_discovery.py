@@ -251,3 +251,36 @@ def test_discovered_point_options_are_cached_saved_and_refused_elsewhere(tmp_pat
     assert len(load_options(tmp_path / "saved", env=PointEnv("maze"))) == 2   # or the env
     with pytest.raises(CheckpointError, match="not 'PointPush'"):
         load_options(tmp_path / "saved", env=PointEnv("push"))
+
+
+def test_an_option_outside_traps_keeps_its_region_through_the_cache(tmp_path):
+    """initiation outside-traps: the option does not start where the data's trap region says,
+    and the region comes back from the discovery cache (saved with the option) unchanged."""
+    from covering.cache import DiscoveryCache
+    from covering.config import DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.point_discovery import discover_point_options
+    from covering.traps import TrapRegion
+
+    kwargs = {"discovery": PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=30,
+                                                action_repeat=10, initiation="outside-traps",
+                                                traps="unrewarded", trap_clusters=12,
+                                                trap_dwell=20),
+              "eigen": EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+              "ddpg": DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
+                                 train_steps=10), "seed": 3, "observe_block": True}
+    cache = DiscoveryCache(tmp_path / "cache")
+    (built,) = discover_point_options(1, "fall", cache=cache, **kwargs)
+    (read,) = discover_point_options(1, "fall", cache=cache, **kwargs)
+    assert cache.misses == 1 and cache.hits == 1
+    region = built.option.avoid
+    assert isinstance(region, TrapRegion) and isinstance(read.option.avoid, TrapRegion)
+    for field in ("mean", "scale", "centres", "trapped"):
+        np.testing.assert_array_equal(getattr(read.option.avoid, field), getattr(region, field))
+    assert read.option.avoid.columns == region.columns
+    states = sample_point("fall", 2, 100, np.random.default_rng(4), observe_block=True,
+                          action_repeat=10).obs
+    inside = region(states)
+    assert inside.any() and not inside.all()   # (a region of this tiny data, not the chasm)
+    expected = ~built.option.termination(states) & ~inside
+    np.testing.assert_array_equal(built.option.initiation(states), expected)
+    np.testing.assert_array_equal(read.option.initiation(states), expected)

@@ -8,6 +8,8 @@ import pytest
 from covering.config import ConfigError
 from covering.config.point import PointDiscoveryConfig
 from covering.traps import (
+    TrapRegion,
+    find_trap_region,
     find_traps,
     follows_matrix,
     segment_ids,
@@ -123,6 +125,25 @@ def test_find_traps_finds_the_blob_the_walks_never_leave():
     assert not find_traps(data, clusters=12, dwell=40, rng=np.random.default_rng(3)).any()
 
 
+def test_a_trap_region_tells_new_points_in_the_blob_from_the_start():
+    data = _two_blobs()
+    marks, region = find_trap_region(data, clusters=12, dwell=20, rng=np.random.default_rng(3))
+    np.testing.assert_array_equal(
+        marks, find_traps(data, clusters=12, dwell=20, rng=np.random.default_rng(3)))
+    fresh = _two_blobs(seed=1).next_obs   # new points about both blobs
+    np.testing.assert_array_equal(region(fresh), fresh[:, 0] > 2.5)
+    assert region(np.array([[5.2, 4.9], [0.1, -0.2]])).tolist() == [True, False]
+    # columns: a region over column 1 alone of 3-column observations
+    marks, region = find_trap_region(
+        Transitions(np.c_[np.zeros(data.size), data.obs], data.action,
+                    np.c_[np.zeros(data.size), data.next_obs], data.continues),
+        clusters=12, dwell=20, columns=(1,), rng=np.random.default_rng(3))
+    assert region.columns == (1,) and region.centres.shape[1] == 1
+    assert region(np.array([[9.0, 5.0, 0.0], [9.0, 0.0, 5.0]])).tolist() == [True, False]
+    with pytest.raises(ValueError, match="tests 2 observation columns, got observations with 3"):
+        TrapRegion(np.zeros(2), np.ones(2), np.zeros((1, 2)), np.array([True]))(np.zeros((1, 3)))
+
+
 def test_find_traps_refuses_bad_settings():
     data = _two_blobs(segments=2)
     rng = np.random.default_rng(0)
@@ -138,7 +159,11 @@ def test_find_traps_refuses_bad_settings():
                         np.zeros(0, dtype=bool))
     with pytest.raises(ConfigError, match="no transitions"):
         find_traps(empty, rng=rng)
-    with pytest.raises(ConfigError, match="traps must be one of kept, excluded"):
+    with pytest.raises(ConfigError, match="traps must be one of kept, excluded, unrewarded"):
         PointDiscoveryConfig(traps="sometimes")
+    with pytest.raises(ConfigError, match="initiation must be one of complement, outside-traps"):
+        PointDiscoveryConfig(initiation="anywhere")
+    with pytest.raises(ConfigError, match="pass rng="):
+        find_trap_region(data)
     with pytest.raises(ConfigError, match="option_reward goal"):
         PointDiscoveryConfig(traps="excluded", option_reward="pseudo")

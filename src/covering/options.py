@@ -64,6 +64,9 @@ class Option:
     stop_probability: float = 0.0
     """beta(s) beyond the termination set: the probability that a run ends after any step
     (DIAYN's skills as options: 0.1, and an empty termination set)."""
+    avoid: Callable[[np.ndarray], np.ndarray] | None = None
+    """Where the option does not start beyond its termination set, kept to be saved with it:
+    the data's traps (`covering.traps.TrapRegion`, `threshold_option(avoid=)`), or None."""
 
     def __post_init__(self):
         if not 0 <= self.stop_probability <= 1:
@@ -197,6 +200,10 @@ def goal_reward(terminal: np.ndarray) -> np.ndarray:
     return np.asarray(terminal, dtype=np.float64)
 
 
+TRAP_HANDLINGS = ("excluded", "unrewarded")
+"""What `build_option(trapped=)` does with the data's traps: leave them out of beta' and of the
+goal reward, or out of the goal reward alone."""
+
 OPTION_REWARDS = {"pseudo": "f(s) - f(s'), Algorithm 1 line 6", "goal": "+1 on entering the set"}
 
 
@@ -206,7 +213,9 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
                  rng: np.random.Generator | None = None, reward: str = "pseudo",
                  max_steps: int | None = None,
                  reference: Transitions | None = None,
-                 trapped: np.ndarray | None = None) -> tuple[Option, object]:
+                 trapped: np.ndarray | None = None, trap_handling: str = "excluded",
+                 avoid: Callable[[np.ndarray], np.ndarray] | None = None
+                 ) -> tuple[Option, object]:
     """Algorithm 1, lines 3-7. Returns the option and the (possibly flipped) eigenfunction.
 
     `eigenfunction` maps observations to f values and has `flipped()` (see
@@ -220,8 +229,12 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     `reward` is what the policy learns from: "pseudo" (the paper's f(s) - f(s')) or "goal"
     (`goal_reward`); `max_steps` caps one run. `trapped` (N,) bool marks the transitions whose
     next state lies in a trap, a region the behaviour never leaves once in it
-    (`covering.traps`): beta' is then the k-th percentile over the states outside traps, and
-    an entry into the set that lands in a trap earns the policy nothing ("goal" reward only).
+    (`covering.traps`): an entry into the set that lands in a trap earns the policy nothing
+    ("goal" reward only), and with `trap_handling` "excluded" beta' is the k-th percentile
+    over the states outside traps ("unrewarded": over all states, Algorithm 1's). `avoid`
+    (a batch of observations -> bool, `covering.traps.TrapRegion`) is where the option does
+    not start either: its initiation set is the complement of the termination set and of
+    `avoid`.
     """
     if orient not in WALK_ORIENTATIONS:
         raise ConfigError(f"orient must be one of {', '.join(WALK_ORIENTATIONS)}, got "
@@ -239,6 +252,9 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
         if reward != "goal":
             raise ConfigError("traps change the goal reward only: use reward='goal' with "
                               "trapped=")
+        if trap_handling not in TRAP_HANDLINGS:
+            raise ConfigError(f"trap_handling must be one of {', '.join(TRAP_HANDLINGS)}, "
+                              f"got {trap_handling!r}")
     rng = rng if rng is not None else np.random.default_rng(0)
     f_s = eigenfunction(transitions.obs)
     if orient != "none":
@@ -258,8 +274,8 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
             eigenfunction = eigenfunction.flipped()
             f_s = -f_s
     f_next = eigenfunction(transitions.next_obs)
-    outside_traps = slice(None) if trapped is None else ~trapped_states(trapped,
-                                                                        transitions.continues)
+    outside_traps = (slice(None) if trapped is None or trap_handling == "unrewarded"
+                     else ~trapped_states(trapped, transitions.continues))
     threshold = percentile_threshold(f_s[outside_traps], k)
     # On discrete states the k-th percentile can equal the smallest value of f (when that state
     # holds more than k% of the samples), and then f(s) < beta' holds nowhere: the option could
@@ -275,22 +291,25 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
         rewards = goal_reward(terminal if trapped is None else terminal & ~trapped)
     policy = policy_learner.fit(transitions, rewards, terminal, rng)
     return threshold_option(eigenfunction, threshold, policy, k=k, inclusive=inclusive,
-                            max_steps=max_steps), eigenfunction
+                            max_steps=max_steps, avoid=avoid), eigenfunction
 
 
 def threshold_option(f, threshold: float, policy: Policy, *, k: float = float("nan"),
-                     inclusive: bool = False, max_steps: int | None = None) -> Option:
+                     inclusive: bool = False, max_steps: int | None = None,
+                     avoid: Callable[[np.ndarray], np.ndarray] | None = None) -> Option:
     """The option of Algorithm 1 from its parts: it terminates where f(s) < threshold (or <=
-    when `inclusive`) and initiates everywhere else."""
+    when `inclusive`) and initiates everywhere else, or everywhere else outside `avoid`."""
 
     def terminates(obs: np.ndarray) -> np.ndarray:
         values = f(obs)
         return values <= threshold if inclusive else values < threshold
 
     def initiates(obs: np.ndarray) -> np.ndarray:
-        return ~terminates(obs)
+        if avoid is None:
+            return ~terminates(obs)
+        return ~terminates(obs) & ~np.asarray(avoid(obs), dtype=bool)
 
     if max_steps is not None and max_steps < 1:
         raise ConfigError(f"an option's max_steps must be at least 1 (or None), got {max_steps}")
     return Option(initiates, terminates, policy, float(threshold), float(k), inclusive,
-                  None if max_steps is None else int(max_steps))
+                  None if max_steps is None else int(max_steps), avoid=avoid)

@@ -226,11 +226,18 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
 
 def discovery_traps(data: Transitions, discovery, rng: np.random.Generator) -> np.ndarray:
     """`covering.traps.find_traps` on `data` with the trap settings of `discovery`."""
-    from covering.traps import find_traps
+    return discovery_trap_region(data, discovery, rng)[0]
 
-    return find_traps(data, clusters=discovery.trap_clusters, dwell=discovery.trap_dwell,
-                      tolerance=discovery.trap_tolerance,
-                      columns=f_columns(discovery.trap_inputs, data.obs.shape[1]), rng=rng)
+
+def discovery_trap_region(data: Transitions, discovery, rng: np.random.Generator):
+    """`covering.traps.find_trap_region` on `data` with the trap settings of `discovery`:
+    (marks, region)."""
+    from covering.traps import find_trap_region
+
+    return find_trap_region(data, clusters=discovery.trap_clusters, dwell=discovery.trap_dwell,
+                            tolerance=discovery.trap_tolerance,
+                            columns=f_columns(discovery.trap_inputs, data.obs.shape[1]),
+                            rng=rng)
 
 
 def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Generator,
@@ -239,24 +246,34 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
     """Learn f on `data` (its seed from `f_rng`) and build option `index` from them with a
     DDPG policy (Algorithm 1), offline and online alike; `started` is when its work began.
     `trapped` marks the transitions that end in a trap (`build_option`); by default
-    `covering.traps.find_traps` finds them where `discovery.traps` is "excluded"."""
+    `covering.traps.find_traps` finds them where `discovery.traps` is not "kept".
+    `discovery.initiation` "outside-traps" finds them as a region too (one draw of
+    `policy_rng` either way), and the option does not start there."""
     from covering.eigenfunction import train_eigenfunction
     from covering.options import DiscoveredOption, build_option, segment_starts
 
     columns = f_columns(discovery.f_inputs, data.obs.shape[1])
     f, stats = train_eigenfunction(data, eigen, seed=int(f_rng.integers(2**31)), columns=columns)
-    if trapped is None and discovery.traps == "excluded":
-        trapped = discovery_traps(data, discovery,
-                                  np.random.default_rng(policy_rng.integers(2**31)))
+    avoid = marks = None
+    if discovery.initiation == "outside-traps":
+        marks, avoid = discovery_trap_region(
+            data, discovery, np.random.default_rng(policy_rng.integers(2**31)))
+    if trapped is None and discovery.traps != "kept":
+        trapped = marks if marks is not None else discovery_traps(
+            data, discovery, np.random.default_rng(policy_rng.integers(2**31)))
     option, f = build_option(data, f, discovery.k, option_learner(data, discovery, ddpg),
                              orient=discovery.orient, start_obs=data.obs[segment_starts(data)],
                              rng=policy_rng, reward=discovery.option_reward,
-                             max_steps=discovery.max_option_steps or None, trapped=trapped)
+                             max_steps=discovery.max_option_steps or None, trapped=trapped,
+                             trap_handling="unrewarded" if discovery.traps == "unrewarded"
+                             else "excluded", avoid=avoid)
     seconds = time.perf_counter() - started
     if log is not None:
         log(f"option {index + 1}: {data.size} transitions, f in {stats['seconds']:.0f} s, "
             f"threshold {option.threshold:.4f}, policy {option.policy.info}, {seconds:.0f} s"
-            + ("" if trapped is None else f", {int(trapped.sum())} transitions into traps"))
+            + ("" if trapped is None else f", {int(trapped.sum())} transitions into traps")
+            + ("" if avoid is None else
+               f", not started in {int(avoid.trapped.sum())} of {len(avoid.trapped)} clusters"))
     return DiscoveredOption(option, f, data.size, seconds)
 
 

@@ -8,6 +8,9 @@
                                      grid of cells, a DDPG actor, a double DQN's Q-network,
                                      or the Q-network over f's conv trunk of an option
                                      learned from images (`policy_kind`)
+    DIR/option-<i>/avoid.safetensors   where the option does not start beyond its termination
+                                     set, where it has such a region: the data's traps
+                                     (`covering.traps.TrapRegion`)
 
 Loading checks the format, the package version and the environment, so options are never
 silently used where they were not made. Nothing is unpickled.
@@ -30,6 +33,7 @@ from covering.learners.ddpg import DDPG, ActorPolicy
 from covering.learners.dqn import DoubleDQN, NetworkGreedyPolicy
 from covering.learners.qlearning import LinearGreedyPolicy, LinearQ
 from covering.options import DiscoveredOption, threshold_option
+from covering.traps import TrapRegion
 
 FORMAT = "covering/options-v2"
 
@@ -47,15 +51,45 @@ def save_options(directory: str | Path, found, *, env: str, basis: FourierBasis 
         d.eigenfunction.save(directory / f"option-{i}")
         kind, tensors, described = policy_tensors(d.option.policy)
         save_tensors(directory / f"option-{i}" / "policy.safetensors", tensors)
-        entries.append({"threshold": d.option.threshold, "k": d.option.k,
-                        "inclusive": d.option.inclusive, "max_steps": d.option.max_steps,
-                        "data_size": d.data_size, "seconds": d.seconds,
-                        "policy_kind": kind, **described})
+        entry = {"threshold": d.option.threshold, "k": d.option.k,
+                 "inclusive": d.option.inclusive, "max_steps": d.option.max_steps,
+                 "data_size": d.data_size, "seconds": d.seconds,
+                 "policy_kind": kind, **described}
+        if d.option.avoid is not None:
+            entry["avoid"] = save_region(directory / f"option-{i}" / "avoid.safetensors",
+                                         d.option.avoid)
+        entries.append(entry)
     # options.json last: a directory without it is incomplete and is refused on load
     atomic_write_json(directory / "options.json", {
         "format": FORMAT, "version": covering.__version__, "env": env,
         "basis": None if basis is None else basis.to_dict(), "policy": dict(policy),
         "options": entries, **(extra or {})})
+
+
+def save_region(path: Path, region) -> dict:
+    """Write a `TrapRegion` (an option's `avoid`) as tensors; returns what else rebuilds it."""
+    if not isinstance(region, TrapRegion):
+        raise ValueError(f"an option's avoid region saves only as a TrapRegion, got "
+                         f"{type(region).__name__}: build it with covering.traps")
+    save_tensors(path, {"mean": torch.as_tensor(region.mean),
+                        "scale": torch.as_tensor(region.scale),
+                        "centres": torch.as_tensor(region.centres),
+                        "trapped": torch.as_tensor(region.trapped, dtype=torch.uint8)})
+    return {"kind": "traps",
+            "columns": None if region.columns is None else list(region.columns)}
+
+
+def load_region(path: Path, entry: dict) -> TrapRegion:
+    """The `TrapRegion` `save_region` wrote."""
+    if entry.get("kind") != "traps":
+        raise ValueError(f"unknown avoid region kind {entry.get('kind')!r}")
+    tensors = load_tensors(path)
+    columns = entry.get("columns")
+    return TrapRegion(tensors["mean"].numpy().astype(np.float64),
+                      tensors["scale"].numpy().astype(np.float64),
+                      tensors["centres"].numpy().astype(np.float64),
+                      tensors["trapped"].numpy().astype(bool),
+                      None if columns is None else tuple(map(int, columns)))
 
 
 def policy_tensors(policy) -> tuple[str, dict[str, torch.Tensor], dict]:
@@ -177,9 +211,12 @@ def load_discovered(directory: str | Path, *, env: str) -> tuple[list[Discovered
             policy = load_policy(entry, load_tensors(directory / f"option-{i}" /
                                                      "policy.safetensors"), basis, gamma, f=f)
             cap = entry["max_steps"]
+            avoid = entry.get("avoid")
+            if avoid is not None:
+                avoid = load_region(directory / f"option-{i}" / "avoid.safetensors", avoid)
             option = threshold_option(f, float(entry["threshold"]), policy,
                                       k=float(entry["k"]), inclusive=bool(entry["inclusive"]),
-                                      max_steps=None if cap is None else int(cap))
+                                      max_steps=None if cap is None else int(cap), avoid=avoid)
             found.append(DiscoveredOption(option, f, int(entry["data_size"]),
                                           float(entry["seconds"])))
     except CheckpointError:

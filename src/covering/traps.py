@@ -25,12 +25,16 @@ platform, and no region is closed; along trajectories, nothing that follows a fa
 ever on the platform. A region the behaviour leaves for good, like the platform once the block
 has dropped into the chasm, is no trap by (a) as long as the data shows a way on from it.
 
-`build_option(..., trapped=)` then draws the termination set from the states outside traps.
+`build_option(..., trapped=)` then draws the termination set from the states outside traps,
+or only keeps entries into the set that land in a trap from earning the option's reward
+(`trap_handling`). `find_trap_region` also gives the traps as a test on new observations
+(`TrapRegion`), so that an option can refuse to start in one (`threshold_option(avoid=)`).
 """
 
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.cluster.vq import kmeans2
@@ -84,10 +88,10 @@ def trap_nodes(follows: np.ndarray, start_nodes: np.ndarray, dwell_after: np.nda
     return closed & ~reaches_start & (dwell_after >= dwell)
 
 
-def trap_mask(node: np.ndarray, next_node: np.ndarray, continues: np.ndarray, n_nodes: int,
-              dwell: int, tolerance: float = 0.2) -> np.ndarray:
-    """(N,) bool: which transitions' next nodes lie in a trap (the module's rules), from each
-    transition's node and next node and the segments' ends (`continues`)."""
+def trap_node_mask(node: np.ndarray, next_node: np.ndarray, continues: np.ndarray,
+                   n_nodes: int, dwell: int, tolerance: float = 0.2) -> np.ndarray:
+    """(n_nodes,) bool: which nodes lie in a trap (the module's rules), from each transition's
+    node and next node and the segments' ends (`continues`)."""
     segment = segment_ids(continues)
     start_nodes = np.zeros(n_nodes, dtype=bool)
     start_nodes[node[np.r_[True, ~continues[:-1]]]] = True
@@ -97,30 +101,64 @@ def trap_mask(node: np.ndarray, next_node: np.ndarray, continues: np.ndarray, n_
     visited, first_row = np.unique(next_node[order], return_index=True)
     for n, rows in zip(visited, np.split(order, first_row[1:]), strict=True):
         dwell_after[n] = np.median(remaining[rows])
-    trap = trap_nodes(follows_matrix(next_node, segment, n_nodes), start_nodes, dwell_after,
+    return trap_nodes(follows_matrix(next_node, segment, n_nodes), start_nodes, dwell_after,
                       dwell, tolerance)
-    return trap[next_node]
+
+
+def trap_mask(node: np.ndarray, next_node: np.ndarray, continues: np.ndarray, n_nodes: int,
+              dwell: int, tolerance: float = 0.2) -> np.ndarray:
+    """(N,) bool: which transitions' next nodes lie in a trap (`trap_node_mask`)."""
+    return trap_node_mask(node, next_node, continues, n_nodes, dwell, tolerance)[next_node]
+
+
+@dataclass(frozen=True)
+class TrapRegion:
+    """The data's traps as a test on new observations: an observation lies in a trap when the
+    k-means centre nearest to its standardised `columns` is a trap node. (The data's own
+    marks, `find_traps`, come from k-means' last assignment, one update before its final
+    centres, so on the data the two can differ at a cluster's edge.)"""
+
+    mean: np.ndarray        # (D,) the standardisation of the clustered columns
+    scale: np.ndarray       # (D,)
+    centres: np.ndarray     # (n_nodes, D), standardised
+    trapped: np.ndarray     # (n_nodes,) bool
+    columns: tuple[int, ...] | None = None
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """(N,) bool for a batch of observations (N, obs_dim)."""
+        points = np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)
+        if self.columns is not None:
+            points = points[:, list(self.columns)]
+        if points.shape[1] != self.centres.shape[1]:
+            raise ValueError(f"this trap region tests {self.centres.shape[1]} observation "
+                             f"columns, got observations with {points.shape[1]}: use it on "
+                             "the environment it was found in")
+        points = (points - self.mean) / self.scale
+        nearest = np.empty(len(points), dtype=np.int64)
+        for begin in range(0, len(points), 4096):   # bounds the (chunk, n_nodes) distances
+            chunk = points[begin:begin + 4096]
+            distances = ((chunk[:, None, :] - self.centres[None, :, :]) ** 2).sum(axis=2)
+            nearest[begin:begin + 4096] = distances.argmin(axis=1)
+        return self.trapped[nearest]
 
 
 def cluster_states(obs: np.ndarray, next_obs: np.ndarray, clusters: int,
-                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+                   rng: np.random.Generator):
     """Each state's k-means cluster (k = `clusters`), over the standardised (N, D)
-    observations of both obs and next_obs: (node of obs, node of next_obs)."""
+    observations of both obs and next_obs: (node of obs, node of next_obs, the standardised
+    centres, the mean and the scale of the standardisation)."""
     points = np.concatenate([obs, next_obs]).reshape(2 * obs.shape[0], -1).astype(np.float64)
-    scale = points.std(axis=0)
-    points = (points - points.mean(axis=0)) / np.where(scale > 0, scale, 1.0)
+    mean, scale = points.mean(axis=0), points.std(axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    points = (points - mean) / scale
     with warnings.catch_warnings():   # an empty cluster is an unused node, not a problem
         warnings.simplefilter("ignore")
-        _, label = kmeans2(points, clusters, minit="++", rng=rng)
-    return label[: obs.shape[0]], label[obs.shape[0]:]
+        centres, label = kmeans2(points, clusters, minit="++", rng=rng)
+    return label[: obs.shape[0]], label[obs.shape[0]:], centres, mean, scale
 
 
-def find_traps(data: Transitions, *, clusters: int = 200, dwell: int = 100,
-               tolerance: float = 0.2, columns: tuple[int, ...] | None = None,
-               rng: np.random.Generator | None = None) -> np.ndarray:
-    """(N,) bool: which transitions of `data` end in a trap (module docstring). States are
-    the data's tabular states where it has them, else k-means clusters of the observation
-    `columns` (all by default) drawn with `rng`."""
+def _check_trap_settings(data: Transitions, clusters: int, dwell: int,
+                         tolerance: float) -> None:
     if clusters < 2:
         raise ConfigError(f"trap clusters must be at least 2, got {clusters}")
     if dwell < 1:
@@ -129,16 +167,40 @@ def find_traps(data: Transitions, *, clusters: int = 200, dwell: int = 100,
         raise ConfigError(f"trap tolerance must lie in [0, 1), got {tolerance}")
     if data.size == 0:
         raise ConfigError("no transitions to find traps in: sample some first")
+
+
+def find_traps(data: Transitions, *, clusters: int = 200, dwell: int = 100,
+               tolerance: float = 0.2, columns: tuple[int, ...] | None = None,
+               rng: np.random.Generator | None = None) -> np.ndarray:
+    """(N,) bool: which transitions of `data` end in a trap (module docstring). States are
+    the data's tabular states where it has them, else k-means clusters of the observation
+    `columns` (all by default) drawn with `rng`."""
+    _check_trap_settings(data, clusters, dwell, tolerance)
     if data.state is not None and data.next_state is not None:
         node, next_node = np.asarray(data.state), np.asarray(data.next_state)
         n_nodes = int(max(node.max(), next_node.max())) + 1
-    else:
-        obs, next_obs = data.obs, data.next_obs
-        if columns is not None:
-            obs, next_obs = obs[:, list(columns)], next_obs[:, list(columns)]
-        if rng is None:
-            raise ConfigError("find_traps clusters observations at random: pass rng=")
-        n_nodes = min(clusters, data.size)
-        node, next_node = cluster_states(obs, next_obs, n_nodes, rng)
-    return trap_mask(node, next_node, np.asarray(data.continues, dtype=bool), n_nodes, dwell,
-                     tolerance)
+        return trap_mask(node, next_node, np.asarray(data.continues, dtype=bool), n_nodes,
+                         dwell, tolerance)
+    return find_trap_region(data, clusters=clusters, dwell=dwell, tolerance=tolerance,
+                            columns=columns, rng=rng)[0]
+
+
+def find_trap_region(data: Transitions, *, clusters: int = 200, dwell: int = 100,
+                     tolerance: float = 0.2, columns: tuple[int, ...] | None = None,
+                     rng: np.random.Generator | None = None) -> tuple[np.ndarray, TrapRegion]:
+    """`find_traps` over k-means clusters of the observation `columns`, with the traps as a
+    `TrapRegion` for new observations: (marks, region). The same draws from `rng` as
+    `find_traps`, so the marks are its marks."""
+    _check_trap_settings(data, clusters, dwell, tolerance)
+    if rng is None:
+        raise ConfigError("find_traps clusters observations at random: pass rng=")
+    obs, next_obs = data.obs, data.next_obs
+    if columns is not None:
+        obs, next_obs = obs[:, list(columns)], next_obs[:, list(columns)]
+    n_nodes = min(clusters, data.size)
+    node, next_node, centres, mean, scale = cluster_states(obs, next_obs, n_nodes, rng)
+    trapped = trap_node_mask(node, next_node, np.asarray(data.continues, dtype=bool), n_nodes,
+                             dwell, tolerance)
+    region = TrapRegion(mean, scale, np.asarray(centres, dtype=np.float64), trapped,
+                        None if columns is None else tuple(int(c) for c in columns))
+    return trapped[next_node], region

@@ -19,7 +19,8 @@ from covering.config.learners import DDPGConfig, DQNConfig, EigenConfig
 from covering.config.online import OnlineConfig
 
 POINT_F_INPUTS = ("without-time", "observation", "position", "positions")
-TRAP_HANDLING = ("kept", "excluded")
+TRAP_HANDLING = ("kept", "excluded", "unrewarded")
+INITIATIONS = ("complement", "outside-traps")
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,14 @@ class PointDiscoveryConfig:
     traps: str = arg("kept", "kept: the termination set may lie in a trap; excluded: find the "
                              "data's traps (covering.traps: regions the behaviour never leaves, "
                              "like PointFall's chasm) and draw beta' and the goal reward from "
-                             "the states outside them", choices=TRAP_HANDLING)
+                             "the states outside them; unrewarded: beta' over all states "
+                             "(Algorithm 1's), the goal reward only for entries outside them",
+                     choices=TRAP_HANDLING)
+    initiation: str = arg("complement", "where an option may start: complement (Algorithm 1: "
+                                        "everywhere outside its termination set) or "
+                                        "outside-traps (nor in the data's traps, found as "
+                                        "for traps excluded: an option started in the "
+                                        "chasm can reach nothing)", choices=INITIATIONS)
     trap_inputs: str = arg("positions", "what the trap finder clusters states over (traps "
                                         "excluded): positions (the robot's x, y and the "
                                         "block's x, y, z where observed: where things are, "
@@ -75,8 +83,9 @@ class PointDiscoveryConfig:
     def __post_init__(self):
         require_choice("f_inputs", self.f_inputs, POINT_F_INPUTS)
         require_choice("traps", self.traps, TRAP_HANDLING)
+        require_choice("initiation", self.initiation, INITIATIONS)
         require(self.traps == "kept" or self.option_reward == "goal",
-                f"traps excluded changes the goal reward only: set option_reward goal, got "
+                f"traps {self.traps} changes the goal reward only: set option_reward goal, got "
                 f"{self.option_reward}")
         require_choice("trap_inputs", self.trap_inputs, POINT_F_INPUTS)
         require(self.trap_clusters >= 2 and self.trap_dwell >= 1
