@@ -14,7 +14,11 @@ The share that arrived from the start is what the runs' reach rate measures (20 
 other rows say how the options do where the agent picks them.
 
     cd benchmarks && python point_picks.py ../runs/bridge-h64-60k-fall-picks/dco-3*_s0_* \
-        --out ../docs/results/point_fall_picks.json
+        --out ../docs/results/point_fall_picks.json --plot ../docs/results/point_fall_picks.png
+
+`--plot` draws the first run's picks over PointFall, one panel per option: a line from where
+each run started to where it ended, green where it arrived, red where it did not, grey where
+the robot had already fallen in.
 """
 
 from __future__ import annotations
@@ -75,11 +79,41 @@ def tally(picks: list[dict]) -> dict:
     return out
 
 
+def plot_picks(picks: list[dict], title: str, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from covering.experiments.point_figures import draw_layout
+    from covering.plots import save_figure
+
+    options = sorted({int(p["option"]) for p in picks})
+    fig, axes = plt.subplots(1, len(options), figsize=(3.2 * len(options), 4.4), squeeze=False)
+    for ax, option in zip(axes[0], options, strict=True):
+        draw_layout(LAYOUTS["fall"], ax)
+        mine = [p for p in picks if int(p["option"]) == option]
+        for p in mine:
+            colour = ("0.6" if int(p["start_fell"]) else
+                      "tab:green" if int(p["reached"]) else "tab:red")
+            xs = [float(p["start_x"]), float(p["end_x"])]
+            ys = [float(p["start_y"]), float(p["end_y"])]
+            ax.plot(xs, ys, color=colour, alpha=0.35, lw=0.8, zorder=3)
+            ax.plot(xs[1], ys[1], "o", color=colour, markersize=2, zorder=4)
+        arrived = sum(int(p["reached"]) for p in mine)
+        ax.set_title(f"option {option}: {arrived} of {len(mine)} arrived", fontsize=9)
+    fig.suptitle(f"{title}\nstart -> end of each run: green arrived, red not, grey started "
+                 "fallen in", fontsize=8)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", help="run directories holding picks.csv")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--plot", help="draw the first run's picks over PointFall to this file")
     args = parser.parse_args()
     results, lines = {}, [
         "| run | option | started | runs | arrived | cut | fell in during it "
@@ -96,6 +130,8 @@ def main() -> None:
         name = summary["run_id"]
         results[name] = {"mean_return": summary["metrics"]["mean_return"],
                          "options": tally(picks)}
+        if args.plot and run == args.runs[0]:
+            plot_picks(picks, name, args.plot)
         for option, rows in results[name]["options"].items():
             for group, row in rows.items():
                 lines.append(
