@@ -577,12 +577,17 @@ def test_trapped_states_shift_the_next_state_mask_within_segments():
     np.testing.assert_array_equal(trapped_states(trapped_next, continues), [0, 1, 0, 0, 1])
 
 
+def _stub_data_with_rows_1_and_3_trapped():
+    """The stub transitions, and a mask saying rows 1 and 3 end in a trap."""
+    trapped = np.zeros(11, dtype=bool)
+    trapped[[1, 3]] = True
+    return _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT), trapped
+
+
 def test_build_option_leaves_trap_states_out_of_the_threshold_and_the_goal_reward():
     # Rows 1 and 3 end in a trap, so the states of rows 2 and 4 (f = 2, 4) lie in it: beta' is
     # the 30th percentile of the other nine, 0 1 3 5 6 7 8 9 10: 3 + 0.4 * (5 - 3) = 3.8.
-    data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
-    trapped = np.zeros(11, dtype=bool)
-    trapped[[1, 3]] = True
+    data, trapped = _stub_data_with_rows_1_and_3_trapped()
     learner = RecordingLearner()
     option, _ = build_option(data, StubEigenfunction(), 30, learner, orient="none",
                              reward="goal", trapped=trapped)
@@ -596,9 +601,7 @@ def test_build_option_leaves_trap_states_out_of_the_threshold_and_the_goal_rewar
 def test_build_option_unrewarded_traps_keep_algorithm_1s_threshold():
     # "unrewarded": beta' is the 30th percentile of all eleven f values, 0..10: 3.0; rows 1
     # and 3 (next f 0 and 1) enter the set in a trap and earn nothing
-    data = _transitions(STUB_OBS, STUB_NEXT, ONE_SEGMENT)
-    trapped = np.zeros(11, dtype=bool)
-    trapped[[1, 3]] = True
+    data, trapped = _stub_data_with_rows_1_and_3_trapped()
     learner = RecordingLearner()
     option, _ = build_option(data, StubEigenfunction(), 30, learner, orient="none",
                              reward="goal", trapped=trapped, trap_handling="unrewarded")

@@ -66,19 +66,19 @@ class PointDiscoveryConfig:
                                         "outside-traps (nor in the data's traps, found as "
                                         "for traps excluded: an option started in the "
                                         "chasm can reach nothing)", choices=INITIATIONS)
-    trap_inputs: str = arg("positions", "what the trap finder clusters states over (traps "
-                                        "excluded): positions (the robot's x, y and the "
+    trap_inputs: str = arg("positions", "what the trap finder clusters states over (where "
+                                        "traps are found): positions (the robot's x, y and the "
                                         "block's x, y, z where observed: where things are, "
                                         "not how fast they move), or as f_inputs",
                            choices=POINT_F_INPUTS)
-    trap_clusters: int = arg(200, "k-means clusters the trap finder's states are (traps "
-                                  "excluded)")
+    trap_clusters: int = arg(200, "k-means clusters the trap finder's states are (where "
+                                  "traps are found)")
     trap_tolerance: float = arg(0.2, "share of a state's followers that may fail to come back "
-                                     "to it with the state still counted as in a trap (traps "
-                                     "excluded)")
+                                     "to it with the state still counted as in a trap (where "
+                                     "traps are found)")
     trap_dwell: int = arg(100, "steps the behaviour must go on for after visiting a state, "
                                "median over its visits, for the state to count as in a trap "
-                               "(traps excluded)")
+                               "(where traps are found)")
 
     def __post_init__(self):
         require_choice("f_inputs", self.f_inputs, POINT_F_INPUTS)

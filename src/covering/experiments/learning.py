@@ -73,7 +73,7 @@ def learn_task(env, agent, rng: np.random.Generator, ctx, *, episodes: int, seed
         write_option_rows(ctx.directory / "options.csv", option_rows)
     if ctx.directory is not None and pick_rows:
         atomic_write_csv(ctx.directory / "picks.csv", tuple(pick_rows[0]),
-                  [tuple(r.values()) for r in pick_rows])
+                         [tuple(r.values()) for r in pick_rows])
     if pick_row is not None:
         agent.picks = None
     return summary
