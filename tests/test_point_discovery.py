@@ -284,3 +284,37 @@ def test_an_option_outside_traps_keeps_its_region_through_the_cache(tmp_path):
     expected = ~built.option.termination(states) & ~inside
     np.testing.assert_array_equal(built.option.initiation(states), expected)
     np.testing.assert_array_equal(read.option.initiation(states), expected)
+
+
+def test_later_k_sets_the_percentile_of_the_options_after_the_first_only():
+    """discovery.later_k: option 1 keeps k (the same option as without it), option 2's set is
+    the later_k-th percentile of the same f on the same data, so a subset of the k-th."""
+    from covering.config import DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.point_discovery import discover_point_options
+
+    def discover(**later):
+        return discover_point_options(
+            2, "fall", discovery=PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=30,
+                                                      action_repeat=10, **later),
+            eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+            ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
+                            train_steps=10), seed=3, observe_block=True)
+
+    alike, later = discover(), discover(later_k=2.0)
+    assert [d.option.k for d in alike] == [10.0, 10.0]
+    assert [d.option.k for d in later] == [10.0, 2.0]
+    assert later[0].option.threshold == alike[0].option.threshold
+    assert later[1].option.threshold < alike[1].option.threshold
+    states = sample_point("fall", 2, 100, np.random.default_rng(4), observe_block=True,
+                          action_repeat=10).obs
+    small, large = later[1].option.termination(states), alike[1].option.termination(states)
+    assert not (small & ~large).any() and small.sum() < large.sum()
+
+
+@pytest.mark.parametrize("later_k", [100.5, float("nan")])
+def test_a_later_k_outside_the_percentiles_is_refused(later_k):
+    from covering.config import ConfigError, PointDiscoveryConfig
+
+    with pytest.raises(ConfigError, match=r"later_k must be in \[0, 100\] \(negative: k\)"):
+        PointDiscoveryConfig(later_k=later_k)
+    assert PointDiscoveryConfig(later_k=-1.0).option_k(1) == 10.0

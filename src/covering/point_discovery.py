@@ -261,7 +261,8 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
     if trapped is None and discovery.traps != "kept":
         trapped = marks if marks is not None else discovery_traps(
             data, discovery, np.random.default_rng(policy_rng.integers(2**31)))
-    option, f = build_option(data, f, discovery.k, option_learner(data, discovery, ddpg),
+    option, f = build_option(data, f, discovery.option_k(index),
+                             option_learner(data, discovery, ddpg),
                              orient=discovery.orient, start_obs=data.obs[segment_starts(data)],
                              rng=policy_rng, reward=discovery.option_reward,
                              max_steps=discovery.max_option_steps or None, trapped=trapped,

@@ -32,6 +32,10 @@ class PointDiscoveryConfig:
     episodes: int = arg(200, "episodes sampled before each option")
     steps: int = arg(2000, "steps per episode")
     k: float = arg(10.0, "percentile of f below which an option terminates (0-100)")
+    later_k: float = arg(-1.0, "percentile k of the options after the first (0-100; negative: "
+                               "k, every option alike, as Algorithm 1): a region the data "
+                               "seldom reaches, like PointFall's far side, can be the set of "
+                               "a later option only at a k below its share of the states")
     orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
                               "none, farthest (the set the behaviour enters later), or "
                               "distant (the end of f farther in f from the start: away "
@@ -99,10 +103,16 @@ class PointDiscoveryConfig:
         require(self.action_repeat >= 1,
                  f"action_repeat must be at least 1, got {self.action_repeat}")
         require_percentile(self.k)
+        require(self.later_k < 0 or 0 <= self.later_k <= 100,
+                f"later_k must be in [0, 100] (negative: k), got {self.later_k}")
         require_choice("orient", self.orient, ORIENTATIONS)
         require_choice("option_reward", self.option_reward, OPTION_REWARDS)
         require(self.max_option_steps >= 0,
                  f"max_option_steps must be >= 0 (0: no cap), got {self.max_option_steps}")
+
+    def option_k(self, index: int) -> float:
+        """The percentile k of option `index` (0: the first)."""
+        return self.k if index == 0 or self.later_k < 0 else self.later_k
 
 
 POINT_TASKS = ("maze", "push", "fall")
