@@ -3,7 +3,9 @@ random behaviour with option 1 (the bridge), sampled exactly as the run samples 
 7, 1), option 1 built as the run builds it (through the discovery cache, so a cached run's
 option is read back). Per seed: episodes in which the block dropped, the robot got to the far
 side (y above `FAR_SIDE`) and the goal was reached, and the far side's share of the states,
-beside the k = 10 set's 10%.
+beside the k = 10 set's 10%. With `--set`, option 2 itself too (through the cache: run it
+after the run has built option 2), and the far side's share of its termination set on
+that data.
 
     cd benchmarks && python point_fall_far_side.py --seeds 0 --cache ../runs/discovery-cache \\
         --out ../docs/results/point_fall_far_side.json
@@ -22,25 +24,31 @@ from point_fall_online_data import fall_run
 FAR_SIDE = 10.5   # the chasm spans y 6-10; past 10 + the robot's radius it is on the far side
 
 
-def far_side(seed: int, spec: str, agent: str, cache: str | None) -> dict:
+def far_side(seed: int, spec: str, agent: str, cache: str | None, with_set: bool = False) -> dict:
     from covering.cache import DiscoveryCache
     from covering.options import segment_starts
     from covering.point_discovery import discover_point_options, sample_point
 
     config = fall_run(spec, agent, seed).config
     started = time.perf_counter()
-    (option1,) = discover_point_options(
-        1, "fall", discovery=config.discovery, eigen=config.eigen, ddpg=config.ddpg, seed=seed,
-        observe_block=True, cache=None if cache is None else DiscoveryCache(cache))
+    found = discover_point_options(
+        2 if with_set else 1, "fall", discovery=config.discovery, eigen=config.eigen,
+        ddpg=config.ddpg, seed=seed, observe_block=True,
+        cache=None if cache is None else DiscoveryCache(cache))
     discovery = config.discovery
     data = sample_point("fall", discovery.episodes, discovery.steps,
-                        np.random.default_rng([seed, 7, 1]), options=(option1.option,),
+                        np.random.default_rng([seed, 7, 1]), options=(found[0].option,),
                         observe_block=True, action_repeat=discovery.action_repeat)
     starts = segment_starts(data)
     ends = np.append(starts[1:], data.size)
     episodes = list(zip(starts, ends, strict=True))
     y, z = data.next_obs[:, 1], data.next_obs[:, BLOCK_Z]
-    return {"seed": seed, "transitions": int(data.size), "episodes": len(starts),
+    in_set = {}
+    if with_set:
+        ends_in = found[1].option.termination(data.obs)
+        in_set = {"k2": found[1].option.k, "set_share": float(ends_in.mean()),
+                  "set_far_side": float((data.obs[ends_in, 1] > FAR_SIDE).mean())}
+    return {**in_set, "seed": seed, "transitions": int(data.size), "episodes": len(starts),
             "block_dropped": int(sum((z[a:b] < DROPPED_BELOW).any() for a, b in episodes)),
             "far_side": int(sum((y[a:b] > FAR_SIDE).any() for a, b in episodes)),
             "goal": int(((ends - starts) < discovery.steps).sum()),
@@ -54,15 +62,22 @@ def main() -> None:
     parser.add_argument("--spec", default="point-offline")
     parser.add_argument("--agent", default="dco-3-bridge-h64-60k")
     parser.add_argument("--cache", help="a discovery cache (option 1 is read from it or added)")
+    parser.add_argument("--set", action="store_true",
+                        help="option 2's termination set too (read from --cache)")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    rows = [far_side(seed, args.spec, args.agent, args.cache) for seed in args.seeds]
+    rows = [far_side(seed, args.spec, args.agent, args.cache, args.set) for seed in args.seeds]
     lines = ["| seed | transitions | block dropped (episodes) | far side | goal "
              "| far-side states | seconds |", "|---:|---:|---:|---:|---:|---:|---:|"]
     lines += [f"| {r['seed']} | {r['transitions']} | {r['block_dropped']} of {r['episodes']} | "
               f"{r['far_side']} | {r['goal']} | {r['far_side_share']:.2%} | {r['seconds']:.0f} |"
               for r in rows]
+    if args.set:
+        lines += ["", "| seed | option 2's k | its set's share of the states | of the set, "
+                  "on the far side |", "|---:|---:|---:|---:|"]
+        lines += [f"| {r['seed']} | {r['k2']} | {r['set_share']:.2%} | {r['set_far_side']:.1%} |"
+                  for r in rows]
     report(args.out, args.json, rows, vars(args), "\n".join(lines))
 
 

@@ -317,4 +317,64 @@ def test_a_later_k_outside_the_percentiles_is_refused(later_k):
 
     with pytest.raises(ConfigError, match=r"later_k must be in \[0, 100\] \(negative: k\)"):
         PointDiscoveryConfig(later_k=later_k)
-    assert PointDiscoveryConfig(later_k=-1.0).option_k(1) == 10.0
+    assert PointDiscoveryConfig(later_k=-1.0).for_option(1).k == 10.0
+
+
+def test_for_option_leaves_the_first_option_alone_and_sets_the_later_ones():
+    from covering.config import PointDiscoveryConfig
+
+    config = PointDiscoveryConfig(later_k=0.5, later_f_inputs="position", later_orient="distant",
+                                  later_data="outside-traps")
+    assert tuple(config.for_option(0)) == (10.0, "without-time", "away", "all")
+    assert tuple(config.for_option(2)) == (0.5, "position", "distant", "outside-traps")
+    assert tuple(PointDiscoveryConfig().for_option(1)) == (10.0, "without-time", "away", "all")
+
+
+def test_later_options_made_outside_traps_take_beta_from_the_states_outside_them():
+    """later_data outside-traps: option 2's f reads later_f_inputs, and beta' is the k-th
+    percentile of f over the states outside the data's traps (found with the option's first
+    policy draw), not over all of them; option 1 is the option made without the settings."""
+    from covering.config import DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.options import percentile_threshold, trapped_states
+    from covering.point_discovery import discover_point_options, discovery_traps
+
+    def discovery(**later):
+        return PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=30, action_repeat=10,
+                                    trap_clusters=12, trap_dwell=20, **later)
+
+    def discover(config):
+        return discover_point_options(
+            2, "fall", discovery=config,
+            eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+            ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
+                            train_steps=10), seed=3, observe_block=True)
+
+    config = discovery(later_f_inputs="position", later_data="outside-traps")
+    plain, later = discover(discovery()), discover(config)
+    assert later[0].option.threshold == plain[0].option.threshold
+    assert later[0].eigenfunction.columns != (0, 1) and later[1].eigenfunction.columns == (0, 1)
+    data = sample_point("fall", 3, 200, np.random.default_rng([3, 7, 1]),
+                        options=(later[0].option,), observe_block=True, action_repeat=10)
+    first_draw = np.random.default_rng([3, 8, 1]).integers(2**31)   # the policy's generator
+    trapped = discovery_traps(data, config, np.random.default_rng(first_draw))
+    outside = ~trapped_states(trapped, data.continues)
+    assert 0 < (~outside).sum() < data.size
+    f_s = later[1].eigenfunction(data.obs)
+    assert later[1].option.threshold == percentile_threshold(f_s[outside], 10.0)
+    assert later[1].option.threshold != percentile_threshold(f_s, 10.0)
+
+
+def test_the_first_option_is_cached_once_for_any_later_settings(tmp_path):
+    from covering.cache import DiscoveryCache
+    from covering.config import DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.point_discovery import discover_point_options
+
+    cache = DiscoveryCache(tmp_path / "cache")
+    for later in ({}, {"later_k": 2.0, "later_f_inputs": "position"}):
+        discover_point_options(
+            2, "fall", discovery=PointDiscoveryConfig(episodes=2, steps=100, max_option_steps=30,
+                                                      action_repeat=10, **later),
+            eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+            ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
+                            train_steps=10), seed=3, observe_block=True, cache=cache)
+    assert (cache.hits, cache.misses) == (1, 3)   # option 1 once, option 2 per setting

@@ -167,3 +167,16 @@ def test_find_traps_refuses_bad_settings():
         find_trap_region(data)
     with pytest.raises(ConfigError, match="option_reward goal"):
         PointDiscoveryConfig(traps="excluded", option_reward="pseudo")
+
+
+def test_kept_rows_end_a_segment_where_the_next_row_is_dropped():
+    from covering.types import Transitions, kept_rows
+
+    obs = np.arange(6, dtype=float)[:, None]
+    data = Transitions(obs=obs, action=np.zeros(6, np.int64), next_obs=obs + 1,
+                       continues=np.array([True, True, True, False, True, True]))
+    kept = kept_rows(data, np.array([True, True, False, True, True, True]))
+    np.testing.assert_array_equal(kept.obs[:, 0], [0, 1, 3, 4, 5])
+    # row 1 is followed by the dropped row 2, row 3 ended its segment already, row 5 the data
+    np.testing.assert_array_equal(kept.continues, [True, False, False, True, False])
+    assert kept.state is None and kept.size == 5

@@ -245,15 +245,17 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
                  trapped: np.ndarray | None = None):
     """Learn f on `data` (its seed from `f_rng`) and build option `index` from them with a
     DDPG policy (Algorithm 1), offline and online alike; `started` is when its work began.
+    `discovery.for_option(index)` says what f is learned over and from, its sign and k.
     `trapped` marks the transitions that end in a trap (`build_option`); by default
-    `covering.traps.find_traps` finds them where `discovery.traps` is not "kept".
-    `discovery.initiation` "outside-traps" finds them as a region too (one draw of
-    `policy_rng` either way), and the option does not start there."""
+    `covering.traps.find_traps` finds them where `discovery.traps` is not "kept" or the
+    option is made from the data outside traps. `discovery.initiation` "outside-traps" finds
+    them as a region too (one draw of `policy_rng` either way), and the option does not
+    start there."""
     from covering.eigenfunction import train_eigenfunction
-    from covering.options import DiscoveredOption, build_option, segment_starts
+    from covering.options import DiscoveredOption, build_option, segment_starts, trapped_states
+    from covering.types import kept_rows
 
-    columns = f_columns(discovery.f_inputs, data.obs.shape[1])
-    f, stats = train_eigenfunction(data, eigen, seed=int(f_rng.integers(2**31)), columns=columns)
+    settings = discovery.for_option(index)
     avoid = marks = None
     if discovery.initiation == "outside-traps":
         marks, avoid = discovery_trap_region(
@@ -261,16 +263,25 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
     if trapped is None and discovery.traps != "kept":
         trapped = marks if marks is not None else discovery_traps(
             data, discovery, np.random.default_rng(policy_rng.integers(2**31)))
-    option, f = build_option(data, f, discovery.option_k(index),
-                             option_learner(data, discovery, ddpg),
-                             orient=discovery.orient, start_obs=data.obs[segment_starts(data)],
+    f_data, handling = data, "unrewarded" if discovery.traps == "unrewarded" else "excluded"
+    if settings.data == "outside-traps":   # f, beta' and the goal reward outside the traps
+        if trapped is None:
+            trapped = marks if marks is not None else discovery_traps(
+                data, discovery, np.random.default_rng(policy_rng.integers(2**31)))
+        f_data = kept_rows(data, ~trapped & ~trapped_states(trapped, data.continues))
+        handling = "excluded"
+    f, stats = train_eigenfunction(f_data, eigen, seed=int(f_rng.integers(2**31)),
+                                   columns=f_columns(settings.f_inputs, data.obs.shape[1]))
+    option, f = build_option(data, f, settings.k, option_learner(data, discovery, ddpg),
+                             orient=settings.orient, start_obs=data.obs[segment_starts(data)],
                              rng=policy_rng, reward=discovery.option_reward,
-                             max_steps=discovery.max_option_steps or None, trapped=trapped,
-                             trap_handling="unrewarded" if discovery.traps == "unrewarded"
-                             else "excluded", avoid=avoid)
+                             max_steps=discovery.max_option_steps or None,
+                             trapped=trapped, trap_handling=handling, avoid=avoid)
     seconds = time.perf_counter() - started
     if log is not None:
-        log(f"option {index + 1}: {data.size} transitions, f in {stats['seconds']:.0f} s, "
+        log(f"option {index + 1}: {data.size} transitions"
+            + ("" if f_data is data else f", f from the {f_data.size} outside traps")
+            + f", f in {stats['seconds']:.0f} s, "
             f"threshold {option.threshold:.4f}, policy {option.policy.info}, {seconds:.0f} s"
             + ("" if trapped is None else f", {int(trapped.sum())} transitions into traps")
             + ("" if avoid is None else
@@ -298,7 +309,8 @@ def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg,
     `DiscoveredOption`s with their (oriented) f. Each option draws from its own generators,
     so one seed gives one list, and dco-1's option is dco-3's first: with a `cache`
     (`covering.cache.DiscoveryCache`) each option is computed once and read back after. A
-    cache key pins the task, every setting, the seed and the chain of options before."""
+    cache key pins the task, every setting the option reads (the first reads none of the
+    later_ ones), the seed and the chain of options before."""
     import functools
 
     from covering.cache import option_key
@@ -316,7 +328,8 @@ def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg,
         if cache is None:
             found.append(build())
             continue
-        parts = {"env": env, "discovery": settled(to_dict(discovery), "discovery."),
+        read = discovery if i else discovery.without_later()   # what option i depends on
+        parts = {"env": env, "discovery": settled(to_dict(read), "discovery."),
                  "eigen": to_dict(eigen), "ddpg": settled(to_dict(ddpg), "ddpg."),
                  "seed": seed, "index": i, "previous": previous}
         misses = cache.misses

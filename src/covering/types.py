@@ -54,3 +54,14 @@ def concat_transitions(parts: list[Transitions]) -> Transitions:
         state=np.concatenate([p.state for p in parts]) if has_state else None,
         next_state=np.concatenate([p.next_state for p in parts]) if has_state else None,
     )
+
+
+def kept_rows(data: Transitions, keep: np.ndarray) -> Transitions:
+    """The rows of `data` where `keep` (N,) holds, in order; a kept row whose next row is
+    dropped ends its segment, so pairs drawn along segments never jump over a gap."""
+    keep = np.asarray(keep, dtype=bool)
+    continues = data.continues & np.append(keep[1:], False)
+    return Transitions(obs=data.obs[keep], action=data.action[keep],
+                       next_obs=data.next_obs[keep], continues=continues[keep],
+                       state=None if data.state is None else data.state[keep],
+                       next_state=None if data.next_state is None else data.next_state[keep])

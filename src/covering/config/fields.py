@@ -71,7 +71,9 @@ ADDED_SETTINGS = {"discovery.policy_inputs": "observation", "discovery.action_re
                   "online.keep": "all", "discovery.traps": "kept",
                   "discovery.trap_inputs": "positions", "discovery.trap_clusters": 200,
                   "discovery.trap_tolerance": 0.2, "discovery.trap_dwell": 100,
-                  "discovery.initiation": "complement", "discovery.later_k": -1.0}
+                  "discovery.initiation": "complement", "discovery.later_k": -1.0,
+                  "discovery.later_f_inputs": "same", "discovery.later_orient": "same",
+                  "discovery.later_data": "all"}
 """Settings added after results made without them existed (run ids, cached options), each by
 its dotted path with the value that reproduces those results."""
 

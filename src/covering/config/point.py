@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from covering.config.diayn import POINT_DIAYN, DIAYNConfig
 from covering.config.fields import (
@@ -21,6 +23,16 @@ from covering.config.online import OnlineConfig
 POINT_F_INPUTS = ("without-time", "observation", "position", "positions")
 TRAP_HANDLING = ("kept", "excluded", "unrewarded")
 INITIATIONS = ("complement", "outside-traps")
+OPTION_DATA = ("all", "outside-traps")
+
+
+class OptionSettings(NamedTuple):
+    """What one option's f and set are made with (`PointDiscoveryConfig.for_option`)."""
+
+    k: float
+    f_inputs: str
+    orient: str
+    data: str
 
 
 @dataclass(frozen=True)
@@ -36,6 +48,19 @@ class PointDiscoveryConfig:
                                "k, every option alike, as Algorithm 1): a region the data "
                                "seldom reaches, like PointFall's far side, can be the set of "
                                "a later option only at a k below its share of the states")
+    later_f_inputs: str = arg("same", "what the f of the options after the first is learned "
+                                      "over: same (f_inputs) or one of f_inputs' choices",
+                              choices=("same", *POINT_F_INPUTS))
+    later_orient: str = arg("same", "sign of the f of the options after the first: same "
+                                    "(orient) or one of orient's choices",
+                            choices=("same", *ORIENTATIONS))
+    later_data: str = arg("all", "what the options after the first are made from: all "
+                                 "(Algorithm 1: every transition) or outside-traps (f, beta' "
+                                 "and the goal reward from the transitions in none of the "
+                                 "data's traps, found as for traps excluded: a trap the "
+                                 "behaviour falls into and cannot leave, like PointFall's "
+                                 "chasm, is otherwise what f separates first)",
+                          choices=OPTION_DATA)
     orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
                               "none, farthest (the set the behaviour enters later), or "
                               "distant (the end of f farther in f from the start: away "
@@ -105,14 +130,33 @@ class PointDiscoveryConfig:
         require_percentile(self.k)
         require(self.later_k < 0 or 0 <= self.later_k <= 100,
                 f"later_k must be in [0, 100] (negative: k), got {self.later_k}")
+        require_choice("later_f_inputs", self.later_f_inputs, ("same", *POINT_F_INPUTS))
+        require_choice("later_orient", self.later_orient, ("same", *ORIENTATIONS))
+        require_choice("later_data", self.later_data, OPTION_DATA)
+        require(self.later_data == "all" or self.option_reward == "goal",
+                f"later_data {self.later_data} changes the goal reward: set option_reward "
+                f"goal, got {self.option_reward}")
         require_choice("orient", self.orient, ORIENTATIONS)
         require_choice("option_reward", self.option_reward, OPTION_REWARDS)
         require(self.max_option_steps >= 0,
                  f"max_option_steps must be >= 0 (0: no cap), got {self.max_option_steps}")
 
-    def option_k(self, index: int) -> float:
-        """The percentile k of option `index` (0: the first)."""
-        return self.k if index == 0 or self.later_k < 0 else self.later_k
+    def without_later(self) -> PointDiscoveryConfig:
+        """These settings with the later_ ones at their defaults: all the first option reads
+        (so it is cached once for every choice of them)."""
+        return dataclasses.replace(self, later_k=-1.0, later_f_inputs="same",
+                                   later_orient="same", later_data="all")
+
+    def for_option(self, index: int) -> OptionSettings:
+        """The k, f inputs, orientation and data of option `index` (0: the first, which the
+        later_ settings leave alone)."""
+        if index == 0:
+            return OptionSettings(self.k, self.f_inputs, self.orient, "all")
+        return OptionSettings(self.k if self.later_k < 0 else self.later_k,
+                              self.f_inputs if self.later_f_inputs == "same"
+                              else self.later_f_inputs,
+                              self.orient if self.later_orient == "same" else self.later_orient,
+                              self.later_data)
 
 
 POINT_TASKS = ("maze", "push", "fall")
