@@ -4,8 +4,8 @@ random behaviour with option 1 (the bridge), sampled exactly as the run samples 
 option is read back). Per seed: episodes in which the block dropped, the robot got to the far
 side (y above `FAR_SIDE`) and the goal was reached, and the far side's share of the states,
 beside the k = 10 set's 10%. With `--set`, option 2 itself too (through the cache: run it
-after the run has built option 2), and the far side's share of its termination set on
-that data.
+after the run has built option 2), and what its termination set holds of that data: the
+far side, the robot over the chasm (on the bridge or fallen in).
 
     cd benchmarks && python point_fall_far_side.py --seeds 0 --cache ../runs/discovery-cache \\
         --out ../docs/results/point_fall_far_side.json
@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 from common import report
-from point_fall_f import BLOCK_Z, DROPPED_BELOW
+from point_fall_f import BLOCK_Z, DROPPED_BELOW, robot_in_chasm
 from point_fall_online_data import fall_run
 
 FAR_SIDE = 10.5   # the chasm spans y 6-10; past 10 + the robot's radius it is on the far side
@@ -46,8 +46,11 @@ def far_side(seed: int, spec: str, agent: str, cache: str | None, with_set: bool
     in_set = {}
     if with_set:
         ends_in = found[1].option.termination(data.obs)
+        far = data.obs[:, 1] > FAR_SIDE
         in_set = {"k2": found[1].option.k, "set_share": float(ends_in.mean()),
-                  "set_far_side": float((data.obs[ends_in, 1] > FAR_SIDE).mean())}
+                  "set_far_side": float(far[ends_in].mean()),
+                  "set_over_chasm": float(robot_in_chasm(data.obs)[ends_in].mean()),
+                  "far_side_in_set": float(ends_in[far].mean())}
     return {**in_set, "seed": seed, "transitions": int(data.size), "episodes": len(starts),
             "block_dropped": int(sum((z[a:b] < DROPPED_BELOW).any() for a, b in episodes)),
             "far_side": int(sum((y[a:b] > FAR_SIDE).any() for a, b in episodes)),
@@ -75,9 +78,10 @@ def main() -> None:
               for r in rows]
     if args.set:
         lines += ["", "| seed | option 2's k | its set's share of the states | of the set, "
-                  "on the far side |", "|---:|---:|---:|---:|"]
-        lines += [f"| {r['seed']} | {r['k2']} | {r['set_share']:.2%} | {r['set_far_side']:.1%} |"
-                  for r in rows]
+                  "on the far side | of the set, over the chasm | of the far side, in the set |",
+                  "|---:|---:|---:|---:|---:|---:|"]
+        lines += [f"| {r['seed']} | {r['k2']} | {r['set_share']:.2%} | {r['set_far_side']:.1%} | "
+                  f"{r['set_over_chasm']:.1%} | {r['far_side_in_set']:.1%} |" for r in rows]
     report(args.out, args.json, rows, vars(args), "\n".join(lines))
 
 
