@@ -47,16 +47,25 @@ def far_side(seed: int, spec: str, agent: str, cache: str | None, with_set: bool
     if with_set:
         ends_in = found[1].option.termination(data.obs)
         far = data.obs[:, 1] > FAR_SIDE
+        f_s = found[1].eigenfunction(data.obs)   # oriented: the set is its low end
+        percentile = 100.0 * np.argsort(np.argsort(f_s)) / len(f_s)
         in_set = {"k2": found[1].option.k, "set_share": float(ends_in.mean()),
                   "set_far_side": float(far[ends_in].mean()),
                   "set_over_chasm": float(robot_in_chasm(data.obs)[ends_in].mean()),
-                  "far_side_in_set": float(ends_in[far].mean())}
+                  "far_side_in_set": float(ends_in[far].mean()) if far.any() else None,
+                  "far_side_f_percentile": float(np.median(percentile[far])) if far.any()
+                  else None}
     return {**in_set, "seed": seed, "transitions": int(data.size), "episodes": len(starts),
             "block_dropped": int(sum((z[a:b] < DROPPED_BELOW).any() for a, b in episodes)),
             "far_side": int(sum((y[a:b] > FAR_SIDE).any() for a, b in episodes)),
             "goal": int(((ends - starts) < discovery.steps).sum()),
             "far_side_share": float((y > FAR_SIDE).mean()), "k": discovery.k,
             "seconds": time.perf_counter() - started}
+
+
+def share(value: float | None, scale: float = 1.0) -> str:
+    """A share as a percentage, or '-' where there is nothing to share (no far side)."""
+    return "-" if value is None else f"{value / scale:.1%}"
 
 
 def main() -> None:
@@ -78,10 +87,11 @@ def main() -> None:
               for r in rows]
     if args.set:
         lines += ["", "| seed | option 2's k | its set's share of the states | of the set, "
-                  "on the far side | of the set, over the chasm | of the far side, in the set |",
-                  "|---:|---:|---:|---:|---:|---:|"]
+                  "on the far side | of the set, over the chasm | of the far side, in the set "
+                  "| far side's median percentile of f |", "|---:|---:|---:|---:|---:|---:|---:|"]
         lines += [f"| {r['seed']} | {r['k2']} | {r['set_share']:.2%} | {r['set_far_side']:.1%} | "
-                  f"{r['set_over_chasm']:.1%} | {r['far_side_in_set']:.1%} |" for r in rows]
+                  f"{r['set_over_chasm']:.1%} | {share(r['far_side_in_set'])} | "
+                  f"{share(r['far_side_f_percentile'], 100)} |" for r in rows]
     report(args.out, args.json, rows, vars(args), "\n".join(lines))
 
 
