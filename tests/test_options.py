@@ -527,6 +527,25 @@ def test_farthest_orientation_takes_the_set_the_walks_enter_later():
     assert call["terminal"].any() and set(np.unique(call["reward"])) == {0.0, 1.0}
 
 
+def test_latest_orientation_breaks_the_median_tie_by_the_mean_entry():
+    """Five segments of 10 steps; f is -1 at step 1 of segments 0 and 1, +1 at steps 5 and 8
+    of them, 0 elsewhere: the k = 5 sets are f < 0 and f > 0. Three segments enter neither,
+    so the median entries tie at 10 ("farthest" falls back to "away"); the means are 6.4 and
+    8.6, so "latest" takes the set of f > 0."""
+    f_values = np.zeros(50)
+    f_values[[1, 11]], f_values[[5, 18]] = -1.0, 1.0
+    continues = np.tile(np.r_[np.ones(9, bool), False], 5)
+    assert farther_needs_flip(f_values, continues, 5) is None
+    assert farther_needs_flip(f_values, continues, 5, statistic=np.mean) is True
+    assert farther_needs_flip(-f_values, continues, 5, statistic=np.mean) is False
+    x = f_values[:, None]
+    data = Transitions(x, np.zeros(50, dtype=np.int64), x, continues)
+    option, f = build_option(data, ColumnEigenfunction(), 5, RecordingLearner(), orient="latest",
+                             reward="goal")
+    assert f.sign == -1 and option.termination(np.array([[1.0]]))[0]
+    assert not option.termination(np.array([[-1.0]]))[0]
+
+
 def test_farthest_primitive_times_the_sets_on_reference_walks():
     """The sets are the data's (x < 0.3 and x > 0.6, as above), but the walks timed are the
     reference's: walks from x = 0.9 down to 0 enter x > 0.6 at once and x < 0.3 at step 7, so

@@ -166,22 +166,25 @@ def first_entry_steps(in_set: np.ndarray, continues: np.ndarray) -> np.ndarray:
 
 
 def candidate_entry_steps(f_values: np.ndarray, continues: np.ndarray, k: float,
-                          reference: tuple[np.ndarray, np.ndarray] | None = None
-                          ) -> tuple[float, float]:
-    """Median first-entry steps of the two candidate sets, the k-th percentile sets of f and
-    of -f (percentiles of `f_values`), over the trajectories of `f_values` and `continues`, or
-    of `reference` (f over other trajectories, and their `continues`)."""
+                          reference: tuple[np.ndarray, np.ndarray] | None = None,
+                          statistic=np.median) -> tuple[float, float]:
+    """Median (or `statistic`) first-entry steps of the two candidate sets, the k-th
+    percentile sets of f and of -f (percentiles of `f_values`), over the trajectories of
+    `f_values` and `continues`, or of `reference` (f over other trajectories, and their
+    `continues`)."""
     timed, timed_continues = (f_values, continues) if reference is None else reference
-    low = np.median(first_entry_steps(timed < np.percentile(f_values, k), timed_continues))
-    high = np.median(first_entry_steps(-timed < np.percentile(-f_values, k), timed_continues))
+    low = statistic(first_entry_steps(timed < np.percentile(f_values, k), timed_continues))
+    high = statistic(first_entry_steps(-timed < np.percentile(-f_values, k), timed_continues))
     return float(low), float(high)
 
 
 def farther_needs_flip(f_values: np.ndarray, continues: np.ndarray, k: float,
-                       reference: tuple[np.ndarray, np.ndarray] | None = None) -> bool | None:
+                       reference: tuple[np.ndarray, np.ndarray] | None = None,
+                       statistic=np.median) -> bool | None:
     """True when the trajectories (see `candidate_entry_steps`) enter the set of -f later than
-    that of f, False when earlier, None on a tie."""
-    kept, flipped = candidate_entry_steps(f_values, continues, k, reference)
+    that of f, False when earlier, None on a tie. The median ("farthest") ties where most
+    trajectories enter neither set; the mean ("latest") counts how many do."""
+    kept, flipped = candidate_entry_steps(f_values, continues, k, reference, statistic)
     return None if kept == flipped else bool(flipped > kept)
 
 
@@ -224,7 +227,9 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     training gave), or "farthest" (the candidate set the trajectories of `transitions` enter
     later; "away" on a tie), or "farthest-primitive" (the one that the trajectories of
     `reference`, walks over primitives alone, enter later), or "distant" (the candidate set
-    whose f values lie farther from the starts', `distant_needs_flip`). `start_obs` are those
+    whose f values lie farther from the starts', `distant_needs_flip`), or "latest" (as
+    "farthest" by the mean first-entry step, a trajectory that never enters counting its
+    length: the median ties where most enter neither). `start_obs` are those
     start states; by default the first state of every trajectory segment of `transitions`.
     `reward` is what the policy learns from: "pseudo" (the paper's f(s) - f(s')) or "goal"
     (`goal_reward`); `max_steps` caps one run. `trapped` (N,) bool marks the transitions whose
@@ -266,6 +271,8 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
         elif orient == "farthest-primitive":
             flip = farther_needs_flip(f_s, transitions.continues, k,
                                       (eigenfunction(reference.obs), reference.continues))
+        elif orient == "latest":
+            flip = farther_needs_flip(f_s, transitions.continues, k, statistic=np.mean)
         elif orient == "distant":
             flip = distant_needs_flip(f_s, eigenfunction(start_obs), k)
         if flip is None:

@@ -64,7 +64,9 @@ class PointDiscoveryConfig:
     orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
                               "none, farthest (the set the behaviour enters later), or "
                               "distant (the end of f farther in f from the start: away "
-                              "without the median, which an agent's trap can crowd)",
+                              "without the median, which an agent's trap can crowd), or "
+                              "latest (as farthest, by the mean first entry: where most "
+                              "episodes enter neither set)",
                       choices=ORIENTATIONS)
     option_reward: str = arg("goal", "reward of the option policies: goal (+1 on entering the "
                                      "termination set, terminal there; targets clipped to "
