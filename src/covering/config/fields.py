@@ -8,7 +8,8 @@ import math
 import typing
 from dataclasses import field
 
-ORIENTATIONS = ("away", "toward", "none", "farthest", "distant", "latest")   # covering.options.build_option
+# covering.options.build_option
+ORIENTATIONS = ("away", "toward", "none", "farthest", "distant", "latest")
 # and the one that also needs walks over primitives alone (Pinball discovery samples them)
 WALK_ORIENTATIONS = (*ORIENTATIONS, "farthest-primitive")
 OPTION_REWARDS = ("goal", "pseudo")   # covering.options.build_option
