@@ -301,7 +301,7 @@ def test_help_mentions_the_main_options(capsys):
     assert "--train-steps INT gradient steps of training (default: 4000)" in eigen
     coverage = _help(capsys, "coverage")
     assert "--k FLOAT" in coverage and "(default: 30.0)" in coverage
-    assert "--orient {away,toward,none,farthest,distant}" in coverage
+    assert "--orient {away,toward,none,farthest,distant,latest}" in coverage
     cover = _help(capsys, "cover-time")
     assert "--method {none,covering,dco}" in cover
 
