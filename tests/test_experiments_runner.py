@@ -308,9 +308,14 @@ def test_cli_seeds_runs_some_seeds_first_and_the_rest_resume(tmp_path, capsys):
     assert main(["sweep", str(spec), "--out", str(out), "--seeds", "1", "--backend", "serial",
                  "--no-progress"]) == 0
     assert [r["seed"] for r in load_results(out).runs] == [1]
+    capsys.readouterr()
+    assert main(["sweep", str(spec), "--out", str(out), "--seeds", "0", "--resume",
+                 "--backend", "serial", "--no-progress"]) == 0   # the other part, as a part
+    assert "1 runs in" in capsys.readouterr().out
+    assert sorted(r["seed"] for r in load_results(out).runs) == [0, 1]
     assert main(["sweep", str(spec), "--out", str(out), "--resume", "--backend", "serial",
                  "--no-progress"]) == 0
-    assert "1 already done, 1 finished now" in capsys.readouterr().out
+    assert "2 already done, 0 finished now" in capsys.readouterr().out
     assert main(["sweep", str(spec), "--out", str(tmp_path / "x"), "--seeds", "7"]) == 2
     assert "--seeds [7] are not among the spec's seeds [0, 1]" in capsys.readouterr().err
 

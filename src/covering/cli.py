@@ -8,7 +8,6 @@ Bad input ends with one line on stderr, `covering: error: ...`, and exit status 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 
@@ -96,7 +95,8 @@ def make_parser() -> argparse.ArgumentParser:
                             "(repeatable)")
     sweep.add_argument("--seeds", type=int, nargs="+", default=None, metavar="SEED",
                        help="run only these of the spec's seeds, with the same run ids (the "
-                            "rest can follow later into the same DIR with --resume)")
+                            "rest can follow later into the same DIR with --resume, with "
+                            "--seeds of their own or without)")
     sweep.add_argument("--address", default=None,
                        help="Ray cluster address (--backend ray); without it, a local instance")
     sweep.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
@@ -273,13 +273,7 @@ def run_experiment_command(args: argparse.Namespace) -> int:
         print(text, end="")
         return 0
     sweep = load_sweep(args.spec)
-    if args.seeds is not None:
-        unknown = sorted(set(args.seeds) - set(sweep.seeds))
-        if unknown:
-            raise ValueError(f"--seeds {unknown} are not among the spec's seeds "
-                             f"{list(sweep.seeds)}: choose from those")
-        sweep = dataclasses.replace(sweep, seeds=tuple(s for s in sweep.seeds if s in args.seeds))
-    outcome = run_sweep(sweep, args.out, backend=args.backend,
+    outcome = run_sweep(sweep, args.out, backend=args.backend, seeds=args.seeds,
                         workers=args.workers, resume=args.resume, address=args.address,
                         progress=args.progress,
                         cache=False if args.no_cache else (args.cache or True),

@@ -147,8 +147,10 @@ def _line(outcome: dict, key: str) -> str:
 def run_sweep(sweep: Sweep, out: str | Path, *, backend: str = "local",
               workers: int | None = None, resume: bool = False, address: str | None = None,
               progress: bool = True, cache: str | Path | None | bool = True,
-              reuse: tuple = ()) -> SweepOutcome:
+              reuse: tuple = (), seeds: tuple | None = None) -> SweepOutcome:
     """Run every run of `sweep` not yet complete in `out`; failures are kept and listed.
+    `seeds` runs only those of the sweep's seeds, the folder still recording the whole sweep,
+    so the others can follow in later calls with seeds of their own or none.
 
     `cache` is the discovery cache's folder: True for `default_cache(out)`, False or None for
     none. With Ray on several nodes it must be on a filesystem they share, like `out`.
@@ -162,12 +164,19 @@ def run_sweep(sweep: Sweep, out: str | Path, *, backend: str = "local",
     if address is not None and backend != "ray":
         raise ValueError("--address is for --backend ray")
     task = get_task(sweep.task)
-    runs = expand(sweep)
+    every_run = expand(sweep)
+    if seeds is not None:
+        unknown = sorted(set(seeds) - set(sweep.seeds))
+        if unknown:
+            raise ValueError(f"--seeds {unknown} are not among the spec's seeds "
+                             f"{list(sweep.seeds)}: choose from those")
+    runs = [r for r in every_run if seeds is None or r.seed in seeds]
     cache = default_cache(out) if cache is True else (Path(cache) if cache else None)
     store = ResultsStore(out)
     finished, failed = [], {}
     with store.lock():
-        done = store.prepare(sweep_to_dict(sweep), [r.run_id for r in runs], resume)
+        done = set(store.prepare(sweep_to_dict(sweep), [r.run_id for r in every_run], resume))
+        done = [r.run_id for r in runs if r.run_id in done]
         reused = store.copy_finished([r.run_id for r in runs if r.run_id not in set(done)],
                                      [Path(d) for d in reuse])
         done = [*done, *reused]
