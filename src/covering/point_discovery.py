@@ -260,14 +260,11 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
     if discovery.initiation == "outside-traps":
         marks, avoid = discovery_trap_region(
             data, discovery, np.random.default_rng(policy_rng.integers(2**31)))
-    if trapped is None and discovery.traps != "kept":
+    if trapped is None and (discovery.traps != "kept" or settings.data == "outside-traps"):
         trapped = marks if marks is not None else discovery_traps(
             data, discovery, np.random.default_rng(policy_rng.integers(2**31)))
     f_data, handling = data, "unrewarded" if discovery.traps == "unrewarded" else "excluded"
     if settings.data == "outside-traps":   # f, beta' and the goal reward outside the traps
-        if trapped is None:
-            trapped = marks if marks is not None else discovery_traps(
-                data, discovery, np.random.default_rng(policy_rng.integers(2**31)))
         f_data = kept_rows(data, ~trapped & ~trapped_states(trapped, data.continues))
         handling = "excluded"
     f, stats = train_eigenfunction(f_data, eigen, seed=int(f_rng.integers(2**31)),

@@ -146,8 +146,8 @@ class PointDiscoveryConfig:
     def without_later(self) -> PointDiscoveryConfig:
         """These settings with the later_ ones at their defaults: all the first option reads
         (so it is cached once for every choice of them)."""
-        return dataclasses.replace(self, later_k=-1.0, later_f_inputs="same",
-                                   later_orient="same", later_data="all")
+        return dataclasses.replace(self, **{f.name: f.default for f in dataclasses.fields(self)
+                                            if f.name.startswith("later_")})
 
     def for_option(self, index: int) -> OptionSettings:
         """The k, f inputs, orientation and data of option `index` (0: the first, which the
