@@ -34,6 +34,21 @@ def test_sample_env_runs_the_options_it_picks():
     assert runs.max() >= 5 and np.mean(data.action == 0) > 0.6
 
 
+def test_restart_spends_the_steps_over_more_episodes():
+    # CartPole's first coordinate is the cart's position: restart once it is right of 0.02
+    right = lambda o: o[:, 0] > 0.02   # noqa: E731
+    data = sample_env(gym.make("CartPole-v1"), 3, 40, np.random.default_rng(2), restart=right)
+    ends = np.flatnonzero(~data.continues)
+    assert data.size == 3 * 40 and ends[-1] == data.size - 1 and len(ends) > 3
+    # an episode ends exactly where it arrives right of 0.02 (or falls, or hits 40 steps)
+    arrived = right(data.next_obs)
+    assert arrived.any() and not data.continues[arrived].any()
+    inside = np.flatnonzero(data.continues)
+    assert not arrived[inside].any() and (np.diff(np.r_[-1, ends]) <= 40).all()
+    plain = sample_env(gym.make("CartPole-v1"), 3, 40, np.random.default_rng(2))
+    assert (~plain.continues).sum() == 3
+
+
 def test_the_random_behaviour_needs_a_finite_action_space():
     assert uniform_primitive(gym.spaces.Discrete(3, start=2))(np.random.default_rng(0)) in {2, 3, 4}
     with pytest.raises(ValueError, match="bounded Box"):

@@ -378,3 +378,35 @@ def test_the_first_option_is_cached_once_for_any_later_settings(tmp_path):
             ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
                             train_steps=10), seed=3, observe_block=True, cache=cache)
     assert (cache.hits, cache.misses) == (1, 3)   # option 1 once, option 2 per setting
+
+
+def test_later_options_restarted_at_traps_sample_the_same_steps_in_more_episodes():
+    """later_restart traps: option 2's data is a second sample of the same steps whose episodes
+    end in the traps of the first (`sample_env(restart=)`); option 1 is unchanged."""
+    import re
+
+    from covering.config import ConfigError, DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.point_discovery import discover_point_options
+
+    def discover(**later):
+        messages = []
+        found = discover_point_options(
+            2, "fall", discovery=PointDiscoveryConfig(
+                episodes=3, steps=200, max_option_steps=30, action_repeat=10, trap_clusters=12,
+                trap_dwell=20, **later),
+            eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+            ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
+                            train_steps=10), seed=3, observe_block=True, log=messages.append)
+        return found, messages
+
+    (plain, _), (restarted, messages) = discover(), discover(later_restart="traps")
+    assert restarted[0].option.threshold == plain[0].option.threshold
+    assert restarted[1].data_size == 3 * 200 and plain[1].data_size <= 3 * 200
+    (line,) = [m for m in messages if "restarted there" in m]
+    clusters, first, second = map(int, re.search(
+        r"(\d+) trap clusters in the first sample \((\d+) episodes\); the second, restarted "
+        r"there: (\d+) episodes", line).groups())
+    assert clusters > 0 and first == 3 and second > first
+    assert restarted[1].option.threshold != plain[1].option.threshold
+    with pytest.raises(ConfigError, match="later_restart must be one of"):
+        PointDiscoveryConfig(later_restart="always")

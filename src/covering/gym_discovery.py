@@ -43,26 +43,38 @@ def uniform_primitive(space: gym.Space) -> Callable[[np.random.Generator], objec
 def sample_env(env: gym.Env, episodes: int, steps: int, rng: np.random.Generator, *,
                options: tuple = (), primitive: Callable | None = None, action_repeat: int = 1,
                reset_options: Callable | None = None, clip: tuple | None = None,
+               restart: Callable[[np.ndarray], np.ndarray] | None = None,
                progress: bool = False, desc: str = "sample") -> Transitions:
     """`episodes` episodes of at most `steps` steps of the uniform random behaviour in `env`:
     at every decision a uniform choice among a primitive (`primitive(rng)`, held for
     `action_repeat` steps; by default uniform over the action space) and each option whose
     initiation set holds the observation (run until it stops: its set, its cap or a chance
     stop). An episode that terminates or is truncated ends there. `reset_options(rng)` gives
-    each reset's options; `clip` = (low, high) bounds an option's continuous actions."""
+    each reset's options; `clip` = (low, high) bounds an option's continuous actions.
+
+    With `restart` (a batch of observations -> bool, like `covering.traps.TrapRegion`) the
+    budget is `episodes * steps` steps rather than `episodes` episodes: an episode also ends
+    where it arrives in `restart`, and new episodes begin until the budget is spent, so
+    that steps a trap would hold go to the rest of the state space instead."""
     if episodes < 1 or steps < 1:
         raise ValueError(f"episodes and steps must be positive, got {episodes} and {steps}")
     if action_repeat < 1:
         raise ValueError(f"action_repeat must be at least 1, got {action_repeat}")
     primitive = primitive or uniform_primitive(env.action_space)
     obs, actions, next_obs, continues = [], [], [], []
-    for _ in tqdm(range(episodes), desc=desc, unit="episode", disable=not progress):
+    budget = episodes * steps
+    bar = tqdm(total=episodes if restart is None else budget, desc=desc,
+               unit="episode" if restart is None else "step", disable=not progress)
+    sampled = 0   # episodes
+    while (len(obs) < budget) if restart is not None else (sampled < episodes):
+        sampled += 1
         start = None if reset_options is None else reset_options(rng)
         current, _ = env.reset(seed=int(rng.integers(2**31)), options=start)
         current = np.asarray(current)
         running, ran = None, 0   # the option being run, and its steps so far
         held = 0                 # steps the primitive's action has left
-        for t in range(steps):
+        length = steps if restart is None else min(steps, budget - len(obs))
+        for t in range(length):
             if running is None and held == 0:
                 choices = [None, *(o for o in options if o.initiation(current[None])[0])]
                 pick = int(rng.integers(len(choices))) if len(choices) > 1 else 0
@@ -77,15 +89,18 @@ def sample_env(env: gym.Env, episodes: int, steps: int, rng: np.random.Generator
             nxt, _, terminated, truncated, _ = env.step(
                 np.asarray(action).item() if np.ndim(action) == 0 else action)
             nxt = np.asarray(nxt)
+            ended = terminated or truncated or (restart is not None and restart(nxt[None])[0])
             obs.append(current)
             actions.append(action)
             next_obs.append(nxt)
-            continues.append(not (terminated or truncated) and t < steps - 1)
+            continues.append(not ended and t < length - 1)
             current, ran = nxt, ran + 1
             if running is not None and running.stops(nxt[None], ran, rng)[0]:
                 running = None
-            if terminated or truncated:
+            if ended:
                 break
+        bar.update(1 if restart is None else t + 1)
+    bar.close()
     return Transitions(np.array(obs), np.array(actions), np.array(next_obs),
                        np.array(continues, dtype=bool))
 

@@ -30,14 +30,15 @@ from covering.types import Transitions
 
 def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator, *,
                  options: tuple = (), starts: str = "fixed", observe_block: bool = False,
-                 action_repeat: int = 1, progress: bool = False) -> Transitions:
+                 action_repeat: int = 1, restart=None, progress: bool = False) -> Transitions:
     """`episodes` episodes of `steps` steps of the uniform random behaviour in `task`
     (`covering.gym_discovery.sample_env`): at every decision a uniform choice among a
     primitive (one uniformly random action, held for `action_repeat` steps) and each option
     whose initiation set holds the state (run until its termination set or its cap). An
     episode that reaches the goal ends there. `starts="uniform"` starts each episode at a
     uniformly random free position. Actions are (N, 2) floats, the primitive ones taken
-    inside options too."""
+    inside options too. `restart` (a `covering.traps.TrapRegion`) spends the same steps over
+    more episodes, each ending where it arrives in the region (`sample_env`)."""
     if starts not in ("fixed", "uniform"):
         raise ValueError(f"starts must be fixed or uniform, got {starts!r}")
     env = PointEnv(task, observe_block=observe_block)
@@ -49,7 +50,7 @@ def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator,
                       primitive=lambda rng: rng.uniform(ACTION_LOW, ACTION_HIGH),
                       action_repeat=action_repeat,
                       reset_options=uniform_start if starts == "uniform" else None,
-                      clip=(ACTION_LOW, ACTION_HIGH), progress=progress,
+                      clip=(ACTION_LOW, ACTION_HIGH), restart=restart, progress=progress,
                       desc=f"sample Point{task.capitalize()}")
 
 
@@ -215,11 +216,26 @@ def point_policy_record(discovery, ddpg) -> dict:
 def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, seed: int,
                        index: int, observe_block: bool = False, log=None):
     """Algorithm 1 for option `index`, from its own generators: sample with `options`, learn
-    f, build the option with a DDPG policy."""
+    f, build the option with a DDPG policy. With `discovery.later_restart` "traps" an option
+    after the first samples twice: the traps of the first sample (`find_trap_region`, drawn
+    from (seed, 9, index)) end the episodes of the second, which the option is made from."""
     started = time.perf_counter()
     rng = np.random.default_rng([seed, 7, index])
-    data = sample_point(task, discovery.episodes, discovery.steps, rng, options=options,
-                        observe_block=observe_block, action_repeat=discovery.action_repeat)
+
+    def sample(restart=None):
+        return sample_point(task, discovery.episodes, discovery.steps, rng, options=options,
+                            observe_block=observe_block, action_repeat=discovery.action_repeat,
+                            restart=restart)
+
+    data = sample()
+    if index and discovery.later_restart == "traps":
+        _, region = discovery_trap_region(data, discovery, np.random.default_rng([seed, 9, index]))
+        episodes = int((~data.continues).sum())
+        data = sample(region)
+        if log is not None:
+            log(f"option {index + 1}: {int(region.trapped.sum())} trap clusters in the first "
+                f"sample ({episodes} episodes); the second, restarted there: "
+                f"{int((~data.continues).sum())} episodes")
     return point_option(data, discovery, eigen, ddpg, rng, np.random.default_rng([seed, 8, index]),
                         index, started, log=log)
 

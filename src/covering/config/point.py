@@ -24,6 +24,7 @@ POINT_F_INPUTS = ("without-time", "observation", "position", "positions")
 TRAP_HANDLING = ("kept", "excluded", "unrewarded")
 INITIATIONS = ("complement", "outside-traps")
 OPTION_DATA = ("all", "outside-traps")
+RESTARTS = ("never", "traps")
 
 
 class OptionSettings(NamedTuple):
@@ -61,6 +62,12 @@ class PointDiscoveryConfig:
                                  "behaviour falls into and cannot leave, like PointFall's "
                                  "chasm, is otherwise what f separates first)",
                           choices=OPTION_DATA)
+    later_restart: str = arg("never", "where the episodes sampled for the options after the "
+                                      "first restart: never (Algorithm 1: at the goal and the "
+                                      "time limit) or traps (also where they fall into a trap "
+                                      "of a first sample, which then is sampled again with the "
+                                      "same steps: a trap would otherwise hold most of them)",
+                             choices=RESTARTS)
     orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
                               "none, farthest (the set the behaviour enters later), or "
                               "distant (the end of f farther in f from the start: away "
@@ -135,6 +142,7 @@ class PointDiscoveryConfig:
         require_choice("later_f_inputs", self.later_f_inputs, ("same", *POINT_F_INPUTS))
         require_choice("later_orient", self.later_orient, ("same", *ORIENTATIONS))
         require_choice("later_data", self.later_data, OPTION_DATA)
+        require_choice("later_restart", self.later_restart, RESTARTS)
         require(self.later_data == "all" or self.option_reward == "goal",
                 f"later_data {self.later_data} changes the goal reward: set option_reward "
                 f"goal, got {self.option_reward}")
