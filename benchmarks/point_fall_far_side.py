@@ -1,11 +1,12 @@
-"""How often the data a PointFall run builds option 2 from reaches the chasm's far side: the
-random behaviour with option 1 (the bridge), sampled exactly as the run samples it (seed,
-7, 1), option 1 built as the run builds it (through the discovery cache, so a cached run's
-option is read back). Per seed: episodes in which the block dropped, the robot got to the far
-side (y above `FAR_SIDE`) and the goal was reached, and the far side's share of the states,
-beside the k = 10 set's 10%. With `--set`, option 2 itself too (through the cache: run it
-after the run has built option 2), and what its termination set holds of that data: the
-far side, the robot over the chasm (on the bridge or fallen in).
+"""How often the data a PointFall run builds option 2 from reaches the chasm's far side: the random
+behaviour with option 1 (the bridge), sampled exactly as the run samples it (seed, 7, 1;
+`option_data`, so twice for an agent with `later_restart` traps), option 1 built as the run
+builds it (through the discovery cache, so a cached run's option is read back). Per seed:
+episodes in which the block dropped, the robot got to the far side (y above `FAR_SIDE`) and the
+goal was reached, and the far side's share of the states, beside the k = 10 set's 10%. With
+`--set`, option 2 itself too (through the cache: run it after the run has built option 2), and
+what its termination set holds of that data: the far side, the robot over the chasm (on the
+bridge or fallen in).
 
     cd benchmarks && python point_fall_far_side.py --seeds 0 --cache ../runs/discovery-cache \\
         --out ../docs/results/point_fall_far_side.json
@@ -27,7 +28,7 @@ FAR_SIDE = 10.5   # the chasm spans y 6-10; past 10 + the robot's radius it is o
 def far_side(seed: int, spec: str, agent: str, cache: str | None, with_set: bool = False) -> dict:
     from covering.cache import DiscoveryCache
     from covering.options import segment_starts
-    from covering.point_discovery import discover_point_options, sample_point
+    from covering.point_discovery import discover_point_options, option_data
 
     config = fall_run(spec, agent, seed).config
     started = time.perf_counter()
@@ -36,9 +37,8 @@ def far_side(seed: int, spec: str, agent: str, cache: str | None, with_set: bool
         ddpg=config.ddpg, seed=seed, observe_block=True,
         cache=None if cache is None else DiscoveryCache(cache))
     discovery = config.discovery
-    data = sample_point("fall", discovery.episodes, discovery.steps,
-                        np.random.default_rng([seed, 7, 1]), options=(found[0].option,),
-                        observe_block=True, action_repeat=discovery.action_repeat)
+    data = option_data("fall", (found[0].option,), discovery, np.random.default_rng([seed, 7, 1]),
+                       seed=seed, index=1, observe_block=True)
     starts = segment_starts(data)
     ends = np.append(starts[1:], data.size)
     episodes = list(zip(starts, ends, strict=True))

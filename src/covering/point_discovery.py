@@ -215,12 +215,22 @@ def point_policy_record(discovery, ddpg) -> dict:
 
 def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, seed: int,
                        index: int, observe_block: bool = False, log=None):
-    """Algorithm 1 for option `index`, from its own generators: sample with `options`, learn
-    f, build the option with a DDPG policy. With `discovery.later_restart` "traps" an option
-    after the first samples twice: the traps of the first sample (`find_trap_region`, drawn
-    from (seed, 9, index)) end the episodes of the second, which the option is made from."""
+    """Algorithm 1 for option `index`, from its own generators: sample with `options`
+    (`option_data`), learn f, build the option with a DDPG policy."""
     started = time.perf_counter()
     rng = np.random.default_rng([seed, 7, index])
+    data = option_data(task, options, discovery, rng, seed=seed, index=index,
+                       observe_block=observe_block, log=log)
+    return point_option(data, discovery, eigen, ddpg, rng, np.random.default_rng([seed, 8, index]),
+                        index, started, log=log)
+
+
+def option_data(task: str, options: tuple, discovery, rng: np.random.Generator, *, seed: int,
+                index: int, observe_block: bool = False, log=None) -> Transitions:
+    """The transitions option `index` is made from, drawn from `rng`: the uniform random
+    behaviour with `options`. With `discovery.later_restart` "traps" an option after the first
+    samples twice: the traps of the first sample (`find_trap_region`, drawn from (seed, 9,
+    index)) end the episodes of the second, which is returned."""
 
     def sample(restart=None):
         return sample_point(task, discovery.episodes, discovery.steps, rng, options=options,
@@ -236,8 +246,7 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
             log(f"option {index + 1}: {int(region.trapped.sum())} trap clusters in the first "
                 f"sample ({episodes} episodes); the second, restarted there: "
                 f"{int((~data.continues).sum())} episodes")
-    return point_option(data, discovery, eigen, ddpg, rng, np.random.default_rng([seed, 8, index]),
-                        index, started, log=log)
+    return data
 
 
 def discovery_traps(data: Transitions, discovery, rng: np.random.Generator) -> np.ndarray:
