@@ -58,9 +58,18 @@ def far_side(seed: int, spec: str, agent: str, cache: str | None, with_set: bool
     return {**in_set, "seed": seed, "transitions": int(data.size), "episodes": len(starts),
             "block_dropped": int(sum((z[a:b] < DROPPED_BELOW).any() for a, b in episodes)),
             "far_side": int(sum((y[a:b] > FAR_SIDE).any() for a, b in episodes)),
-            "goal": int(((ends - starts) < discovery.steps).sum()),
+            "goal": int(reached_goal(data.next_obs[ends - 1]).sum()),
             "far_side_share": float((y > FAR_SIDE).mean()), "k": discovery.k,
             "seconds": time.perf_counter() - started}
+
+
+def reached_goal(obs: np.ndarray) -> np.ndarray:
+    """Which PointFall observations have the robot at the goal (episodes end there, and with
+    `later_restart` traps also in a trap)."""
+    from covering.envs.point.layouts import GOAL_RADIUS, LAYOUTS
+
+    goal = np.asarray(LAYOUTS["fall"].goal)
+    return np.linalg.norm(obs[:, :2] - goal, axis=1) <= GOAL_RADIUS
 
 
 def share(value: float | None, scale: float = 1.0) -> str:

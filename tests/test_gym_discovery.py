@@ -43,8 +43,7 @@ def test_restart_spends_the_steps_over_more_episodes():
     # an episode ends exactly where it arrives right of 0.02 (or falls, or hits 40 steps)
     arrived = right(data.next_obs)
     assert arrived.any() and not data.continues[arrived].any()
-    inside = np.flatnonzero(data.continues)
-    assert not arrived[inside].any() and (np.diff(np.r_[-1, ends]) <= 40).all()
+    assert (np.diff(np.r_[-1, ends]) <= 40).all()
     plain = sample_env(gym.make("CartPole-v1"), 3, 40, np.random.default_rng(2))
     assert (~plain.continues).sum() == 3
 

@@ -1,0 +1,72 @@
+"""What a PointFall run's option 1 (the bridge) ends in, over the data it was made from: the
+random walk from the start (seed, 7, 0), exactly as the run samples it, and the data's traps
+found as the run finds them (the first draw of (seed, 8, 0)). Per seed: the set's share of the
+states; of the states in it, how many are trapped (the robot fallen into the chasm), how many
+have the block dropped and how many the robot over the chasm; and the transitions that enter
+the set (where the goal reward pays), how many of them land in a trap and how many enter it on
+the platform with the block dropped. Option 1 is read from (or added to) the discovery cache.
+
+    cd benchmarks && python point_fall_first_set.py --seeds 0 1 2 3 4 \\
+        --agent dco-3-cross-latest-k2 --cache ../runs/discovery-cache
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from common import report
+from point_fall_f import BLOCK_Z, DROPPED_BELOW, robot_in_chasm
+from point_fall_online_data import fall_run
+
+
+def first_set(seed: int, spec: str, agent: str, cache: str | None) -> dict:
+    from covering.cache import DiscoveryCache
+    from covering.point_discovery import discover_point_options, discovery_traps, sample_point
+
+    started = time.perf_counter()
+    config = fall_run(spec, agent, seed).config
+    discovery = config.discovery
+    (first,) = discover_point_options(
+        1, "fall", discovery=discovery, eigen=config.eigen, ddpg=config.ddpg, seed=seed,
+        observe_block=True, cache=None if cache is None else DiscoveryCache(cache))
+    data = sample_point("fall", discovery.episodes, discovery.steps,
+                        np.random.default_rng([seed, 7, 0]), observe_block=True,
+                        action_repeat=discovery.action_repeat)
+    draw = np.random.default_rng([seed, 8, 0]).integers(2**31)   # the policy's first draw
+    trapped = discovery_traps(data, discovery, np.random.default_rng(draw))
+    in_set = first.option.termination(data.next_obs)
+    entries = in_set & ~first.option.termination(data.obs)
+    dropped = data.next_obs[:, BLOCK_Z] < DROPPED_BELOW
+    return {"seed": seed, "traps": discovery.traps, "set_share": float(in_set.mean()),
+            "set_trapped": float(trapped[in_set].mean()),
+            "set_block_dropped": float(dropped[in_set].mean()),
+            "set_over_chasm": float(robot_in_chasm(data.next_obs)[in_set].mean()),
+            "entries": int(entries.sum()), "entries_trapped": int((entries & trapped).sum()),
+            "entries_on_platform_dropped": int((entries & ~trapped & dropped).sum()),
+            "seconds": time.perf_counter() - started}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--spec", default="point-offline")
+    parser.add_argument("--agent", default="dco-3-cross-latest-k2")
+    parser.add_argument("--cache", help="a discovery cache (option 1 is read from it or added)")
+    parser.add_argument("--out")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    rows = [first_set(seed, args.spec, args.agent, args.cache) for seed in args.seeds]
+    lines = ["| seed | set's share | of the set: trapped | block dropped | robot over the chasm "
+             "| entries | of them into a trap | on the platform, block dropped | seconds |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines += [f"| {r['seed']} | {r['set_share']:.1%} | {r['set_trapped']:.0%} | "
+              f"{r['set_block_dropped']:.0%} | {r['set_over_chasm']:.0%} | {r['entries']} | "
+              f"{r['entries_trapped']} | {r['entries_on_platform_dropped']} | "
+              f"{r['seconds']:.0f} |" for r in rows]
+    report(args.out, args.json, rows, vars(args), "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
