@@ -23,7 +23,7 @@ from point_fall_online_data import fall_run
 
 def first_set(seed: int, spec: str, agent: str, cache: str | None) -> dict:
     from covering.cache import DiscoveryCache
-    from covering.point_discovery import discover_point_options, discovery_traps, sample_point
+    from covering.point_discovery import discover_point_options, discovery_traps, option_data
 
     started = time.perf_counter()
     config = fall_run(spec, agent, seed).config
@@ -31,9 +31,8 @@ def first_set(seed: int, spec: str, agent: str, cache: str | None) -> dict:
     (first,) = discover_point_options(
         1, "fall", discovery=discovery, eigen=config.eigen, ddpg=config.ddpg, seed=seed,
         observe_block=True, cache=None if cache is None else DiscoveryCache(cache))
-    data = sample_point("fall", discovery.episodes, discovery.steps,
-                        np.random.default_rng([seed, 7, 0]), observe_block=True,
-                        action_repeat=discovery.action_repeat)
+    data = option_data("fall", (), discovery, np.random.default_rng([seed, 7, 0]), seed=seed,
+                       index=0, observe_block=True)
     draw = np.random.default_rng([seed, 8, 0]).integers(2**31)   # the policy's first draw
     trapped = discovery_traps(data, discovery, np.random.default_rng(draw))
     in_set = first.option.termination(data.next_obs)
