@@ -410,3 +410,59 @@ def test_later_options_restarted_at_traps_sample_the_same_steps_in_more_episodes
     assert restarted[1].option.threshold != plain[1].option.threshold
     with pytest.raises(ConfigError, match="later_restart must be one of"):
         PointDiscoveryConfig(later_restart="always")
+
+
+def test_policy_fits_keep_the_option_with_the_best_score_and_the_first_fit_is_the_single_one():
+    """fits 3: three DDPG fits, the kept one the first with the highest score; the first fit
+    is the one fits 1 gives (same generator), so one fit is Algorithm 1 unchanged."""
+    from covering.config import DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.point_discovery import point_option
+
+    data = sample_point("maze", 3, 200, np.random.default_rng(4))
+    settings = {"discovery": PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=30),
+                "eigen": EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+                "ddpg": DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
+                                   train_steps=10)}
+    scored = []
+
+    def score(option):   # the second fit scores best, the third ties it
+        scored.append(option)
+        return [0, 2, 2][len(scored) - 1]
+
+    def build(fits, score=None):
+        return point_option(data, settings["discovery"], settings["eigen"], settings["ddpg"],
+                            np.random.default_rng(1), np.random.default_rng(2), 0, 0.0,
+                            fits=fits, score=score).option
+
+    single, kept = build(1), build(3, score)
+    states = data.obs[:50]
+    assert len(scored) == 3 and kept is scored[1]
+    np.testing.assert_array_equal(scored[0].policy(states), single.policy(states))
+    assert not np.array_equal(scored[1].policy(states), single.policy(states))
+    assert kept.threshold == single.threshold   # one f, one set: only the policy differs
+    with pytest.raises(ValueError, match="need a score"):
+        build(2)
+
+
+def test_first_policy_fits_choose_option_1_by_arrivals_from_the_start():
+    """discovery.first_policy_fits 2: option 1's two fits are scored by their arrivals without
+    falling in 20 tries from the start (logged), option 2 is fitted once."""
+    import re
+
+    from covering.config import ConfigError, DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.point_discovery import discover_point_options
+
+    messages = []
+    discover_point_options(
+        2, "fall", discovery=PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=30,
+                                                  first_policy_fits=2),
+        eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+        ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16, train_steps=10),
+        seed=3, observe_block=True, log=messages.append)
+    (line,) = [m for m in messages if "policy fits" in m]
+    first, second, kept = map(int, re.search(
+        r"option 1: 2 policy fits score \[(\d+), (\d+)\], fit (\d) kept", line).groups())
+    assert 0 <= first <= 20 and 0 <= second <= 20
+    assert kept == (2 if second > first else 1)
+    with pytest.raises(ConfigError, match="first_policy_fits must be at least 1"):
+        PointDiscoveryConfig(first_policy_fits=0)

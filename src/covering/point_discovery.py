@@ -221,8 +221,15 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
     rng = np.random.default_rng([seed, 7, index])
     data = option_data(task, options, discovery, rng, seed=seed, index=index,
                        observe_block=observe_block, log=log)
+
+    def arrivals(option) -> int:   # tries from the start that arrive without falling
+        trials = point_reach_trials(task, option, np.random.default_rng([seed, 10, index]),
+                                    observe_block=observe_block)
+        return int((trials.reached & ~trials.fell).sum())
+
     return point_option(data, discovery, eigen, ddpg, rng, np.random.default_rng([seed, 8, index]),
-                        index, started, log=log)
+                        index, started, log=log,
+                        fits=discovery.first_policy_fits if index == 0 else 1, score=arrivals)
 
 
 def option_data(task: str, options: tuple, discovery, rng: np.random.Generator, *, seed: int,
@@ -267,7 +274,7 @@ def discovery_trap_region(data: Transitions, discovery, rng: np.random.Generator
 
 def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Generator,
                  policy_rng: np.random.Generator, index: int, started: float, *, log=None,
-                 trapped: np.ndarray | None = None):
+                 trapped: np.ndarray | None = None, fits: int = 1, score=None):
     """Learn f on `data` (its seed from `f_rng`) and build option `index` from them with a
     DDPG policy (Algorithm 1), offline and online alike; `started` is when its work began.
     `discovery.for_option(index)` says what f is learned over and from, its sign and k.
@@ -275,11 +282,15 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
     `covering.traps.find_traps` finds them where `discovery.traps` is not "kept" or the
     option is made from the data outside traps. `discovery.initiation` "outside-traps" finds
     them as a region too (one draw of `policy_rng` either way), and the option does not
-    start there."""
+    start there. With `fits` > 1 the policy is fitted that many times (the first from
+    `policy_rng`, the others from generators drawn from it after) and the option kept is the
+    first of those with the highest `score(option)`."""
     from covering.eigenfunction import train_eigenfunction
     from covering.options import DiscoveredOption, build_option, segment_starts, trapped_states
     from covering.types import kept_rows
 
+    if fits > 1 and score is None:
+        raise ValueError(f"{fits} policy fits need a score to choose among them: pass score=")
     settings = discovery.for_option(index)
     avoid = marks = None
     if discovery.initiation == "outside-traps":
@@ -294,11 +305,23 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
         handling = "excluded"
     f, stats = train_eigenfunction(f_data, eigen, seed=int(f_rng.integers(2**31)),
                                    columns=f_columns(settings.f_inputs, data.obs.shape[1]))
-    option, f = build_option(data, f, settings.k, option_learner(data, discovery, ddpg),
-                             orient=settings.orient, start_obs=data.obs[segment_starts(data)],
-                             rng=policy_rng, reward=discovery.option_reward,
-                             max_steps=discovery.max_option_steps or None,
-                             trapped=trapped, trap_handling=handling, avoid=avoid)
+
+    def fit(rng: np.random.Generator):
+        return build_option(data, f, settings.k, option_learner(data, discovery, ddpg),
+                            orient=settings.orient, start_obs=data.obs[segment_starts(data)],
+                            rng=rng, reward=discovery.option_reward,
+                            max_steps=discovery.max_option_steps or None,
+                            trapped=trapped, trap_handling=handling, avoid=avoid)
+
+    option, oriented = fit(policy_rng)
+    if fits > 1:
+        fit_seeds = policy_rng.integers(2**31, size=fits - 1)
+        candidates = [option] + [fit(np.random.default_rng(int(s)))[0] for s in fit_seeds]
+        scores = [score(candidate) for candidate in candidates]
+        option = candidates[int(np.argmax(scores))]
+        if log is not None:
+            log(f"option {index + 1}: {fits} policy fits score {scores}, "
+                f"fit {int(np.argmax(scores)) + 1} kept")
     seconds = time.perf_counter() - started
     if log is not None:
         log(f"option {index + 1}: {data.size} transitions"
@@ -308,7 +331,7 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
             + ("" if trapped is None else f", {int(trapped.sum())} transitions into traps")
             + ("" if avoid is None else
                f", not started in {int(avoid.trapped.sum())} of {len(avoid.trapped)} clusters"))
-    return DiscoveredOption(option, f, data.size, seconds)
+    return DiscoveredOption(option, oriented, data.size, seconds)
 
 
 def point_online_builder(discovery, eigen, ddpg, seed: int, *, log=None):

@@ -68,6 +68,13 @@ class PointDiscoveryConfig:
                                       "of a first sample, which then is sampled again with the "
                                       "same steps: a trap would otherwise hold most of them)",
                              choices=RESTARTS)
+    first_policy_fits: int = arg(1, "DDPG fits of the first option's policy, each from a "
+                                    "generator of its own, the one kept that arrives in its "
+                                    "termination set from the start most often without "
+                                    "falling (20 tries each, 5% random actions; the first "
+                                    "fit on a tie): 1 is one fit, Algorithm 1's. A policy "
+                                    "learned offline can miss its set, or arrive only by "
+                                    "falling into PointFall's chasm")
     orient: str = arg("away", "sign of f: away (termination set away from the start), toward, "
                               "none, farthest (the set the behaviour enters later), or "
                               "distant (the end of f farther in f from the start: away "
@@ -134,6 +141,8 @@ class PointDiscoveryConfig:
         require_choice("policy_inputs", self.policy_inputs, POINT_F_INPUTS)
         require(self.episodes > 0 and self.steps > 0,
                  f"episodes and steps must be positive, got {self.episodes} and {self.steps}")
+        require(self.first_policy_fits >= 1,
+                f"first_policy_fits must be at least 1, got {self.first_policy_fits}")
         require(self.action_repeat >= 1,
                  f"action_repeat must be at least 1, got {self.action_repeat}")
         require_percentile(self.k)
