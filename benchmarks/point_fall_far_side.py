@@ -6,7 +6,8 @@ episodes in which the block dropped, the robot got to the far side (y above `FAR
 goal was reached, and the far side's share of the states, beside the k = 10 set's 10%. With
 `--set`, option 2 itself too (through the cache: run it after the run has built option 2), and
 what its termination set holds of that data: the far side, the robot over the chasm (on the
-bridge or fallen in).
+bridge or fallen in); and both ends of its f, over all the states and over those outside the
+data's traps, with how many episodes enter each and when (what orient "latest" compares).
 
     cd benchmarks && python point_fall_far_side.py --seeds 0 --cache ../runs/discovery-cache \\
         --out ../docs/results/point_fall_far_side.json
@@ -54,13 +55,50 @@ def far_side(seed: int, spec: str, agent: str, cache: str | None, with_set: bool
                   "set_over_chasm": float(robot_in_chasm(data.obs)[ends_in].mean()),
                   "far_side_in_set": float(ends_in[far].mean()) if far.any() else None,
                   "far_side_f_percentile": float(np.median(percentile[far])) if far.any()
-                  else None}
+                  else None, "ends": candidate_ends(f_s, data, found[1].option.k,
+                                                    untrapped_states(data, discovery, seed))}
     return {**in_set, "seed": seed, "transitions": int(data.size), "episodes": len(starts),
             "block_dropped": int(sum((z[a:b] < DROPPED_BELOW).any() for a, b in episodes)),
             "far_side": int(sum((y[a:b] > FAR_SIDE).any() for a, b in episodes)),
             "goal": int(reached_goal(data.next_obs[ends - 1]).sum()),
             "far_side_share": float((y > FAR_SIDE).mean()), "k": discovery.k,
             "seconds": time.perf_counter() - started}
+
+
+def candidate_ends(f_s: np.ndarray, data, k: float, outside: np.ndarray) -> dict:
+    """Option 2's two candidate sets, the k-th percentile ends of f over all its data (as the
+    orientation sees them; "low" is the end the option's set lies at), and the same over the
+    states `outside` the data's traps alone (each end at the k-th percentile over them): per
+    end, its far-side and over-the-chasm shares, the episodes that enter it and the mean
+    first-entry step (`covering.options.first_entry_steps`, an episode that never enters
+    counting its length: what orient "latest" compares, taking the later end)."""
+    from covering.options import first_entry_steps
+
+    far, chasm = data.obs[:, 1] > FAR_SIDE, robot_in_chasm(data.obs)
+    ends = {}
+    for name, values, kept in (("low", f_s, None), ("high", -f_s, None),
+                               ("low, outside traps", f_s, outside),
+                               ("high, outside traps", -f_s, outside)):
+        inside = (values < np.percentile(values, k) if kept is None
+                  else (values < np.percentile(values[kept], k)) & kept)
+        entry = first_entry_steps(inside, data.continues)
+        entered = np.add.reduceat(inside, np.flatnonzero(np.r_[True, ~data.continues[:-1]]))
+        ends[name] = {"far_side": float(far[inside].mean()),
+                      "over_chasm": float(chasm[inside].mean()),
+                      "episodes_entering": int((entered > 0).sum()),
+                      "mean_first_entry": float(np.mean(entry))}
+    return ends
+
+
+def untrapped_states(data, discovery, seed: int) -> np.ndarray:
+    """Which of option 2's states lie outside its data's traps, found as the run finds them
+    (`discovery_traps` from the first draw of (seed, 8, 1))."""
+    from covering.options import trapped_states
+    from covering.point_discovery import discovery_traps
+
+    draw = np.random.default_rng([seed, 8, 1]).integers(2**31)
+    trapped = discovery_traps(data, discovery, np.random.default_rng(draw))
+    return ~trapped_states(trapped, data.continues)
 
 
 def reached_goal(obs: np.ndarray) -> np.ndarray:
@@ -101,6 +139,12 @@ def main() -> None:
         lines += [f"| {r['seed']} | {r['k2']} | {r['set_share']:.2%} | {r['set_far_side']:.1%} | "
                   f"{r['set_over_chasm']:.1%} | {share(r['far_side_in_set'])} | "
                   f"{share(r['far_side_f_percentile'], 100)} |" for r in rows]
+        lines += ["", "| seed | end of f | far side | over the chasm | episodes entering "
+                  "| mean first entry |", "|---:|---|---:|---:|---:|---:|"]
+        lines += [f"| {r['seed']} | {name} | "
+                  f"{e['far_side']:.1%} | {e['over_chasm']:.1%} | {e['episodes_entering']} | "
+                  f"{e['mean_first_entry']:.0f} |"
+                  for r in rows for name, e in r["ends"].items()]
     report(args.out, args.json, rows, vars(args), "\n".join(lines))
 
 
