@@ -466,3 +466,34 @@ def test_first_policy_fits_choose_option_1_by_arrivals_from_the_start():
     assert kept == (2 if second > first else 1)
     with pytest.raises(ConfigError, match="first_policy_fits must be at least 1"):
         PointDiscoveryConfig(first_policy_fits=0)
+
+
+def test_later_ends_both_makes_option_3_the_other_end_of_option_2():
+    """later_ends both: option 3 is option 2's f flipped, over option 2's data (the same size),
+    its set at the other end; options 1 and 2 are those of later_ends one."""
+    from covering.config import ConfigError, DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.config.point import PointRunConfig
+    from covering.point_discovery import discover_point_options
+
+    def discover(later_ends):
+        return discover_point_options(
+            3, "fall", discovery=PointDiscoveryConfig(
+                episodes=3, steps=200, max_option_steps=30, action_repeat=10, trap_clusters=12,
+                trap_dwell=20, later_data="outside-traps", later_ends=later_ends),
+            eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+            ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
+                            train_steps=10), seed=3, observe_block=True)
+
+    one, both = discover("one"), discover("both")
+    states = sample_point("fall", 2, 100, np.random.default_rng(9), observe_block=True).obs
+    for i in (0, 1):
+        assert both[i].option.threshold == one[i].option.threshold
+    np.testing.assert_allclose(both[2].eigenfunction(states), -both[1].eigenfunction(states))
+    assert both[2].data_size == both[1].data_size
+    ends = [both[i].option.termination(states) for i in (1, 2)]
+    assert not (ends[0] & ends[1]).any()   # the two ends of one f do not meet
+    assert PointDiscoveryConfig(later_ends="both").other_end(2)
+    assert not PointDiscoveryConfig(later_ends="both").other_end(1)
+    assert not PointDiscoveryConfig().other_end(2)
+    with pytest.raises(ConfigError, match="offline only"):
+        PointRunConfig(method="dco-online", discovery=PointDiscoveryConfig(later_ends="both"))

@@ -214,10 +214,24 @@ def point_policy_record(discovery, ddpg) -> dict:
 
 
 def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, seed: int,
-                       index: int, observe_block: bool = False, log=None):
+                       index: int, observe_block: bool = False, log=None, previous=None):
     """Algorithm 1 for option `index`, from its own generators: sample with `options`
-    (`option_data`), learn f, build the option with a DDPG policy."""
+    (`option_data`), learn f, build the option with a DDPG policy. An option that is the other
+    end of the one before (`discovery.other_end`) is built from that one's data, sampled
+    again from its generators, its traps found as it found them, and its f (`previous`, a
+    `DiscoveredOption`) flipped."""
     started = time.perf_counter()
+    if discovery.other_end(index):
+        rng = np.random.default_rng([seed, 7, index - 1])
+        data = option_data(task, options[:-1], discovery, rng, seed=seed, index=index - 1,
+                           observe_block=observe_block)
+        draw = np.random.default_rng([seed, 8, index - 1]).integers(2**31)
+        trapped = (discovery_traps(data, discovery, np.random.default_rng(draw))
+                   if discovery.traps != "kept" or discovery.for_option(index).data != "all"
+                   else None)
+        return point_option(data, discovery, eigen, ddpg, rng,
+                            np.random.default_rng([seed, 8, index]), index, started, log=log,
+                            trapped=trapped, f=previous.eigenfunction.flipped())
     rng = np.random.default_rng([seed, 7, index])
     data = option_data(task, options, discovery, rng, seed=seed, index=index,
                        observe_block=observe_block, log=log)
@@ -274,7 +288,7 @@ def discovery_trap_region(data: Transitions, discovery, rng: np.random.Generator
 
 def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Generator,
                  policy_rng: np.random.Generator, index: int, started: float, *, log=None,
-                 trapped: np.ndarray | None = None, fits: int = 1, score=None):
+                 trapped: np.ndarray | None = None, fits: int = 1, score=None, f=None):
     """Learn f on `data` (its seed from `f_rng`) and build option `index` from them with a
     DDPG policy (Algorithm 1), offline and online alike; `started` is when its work began.
     `discovery.for_option(index)` says what f is learned over and from, its sign and k.
@@ -284,7 +298,8 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
     them as a region too (one draw of `policy_rng` either way), and the option does not
     start there. With `fits` > 1 the policy is fitted that many times (the first from
     `policy_rng`, the others from generators drawn from it after) and the option kept is the
-    first of those with the highest `score(option)`."""
+    first of those with the highest `score(option)`. A given (oriented) `f` is used as it
+    is: not learned, not flipped."""
     from covering.eigenfunction import train_eigenfunction
     from covering.options import DiscoveredOption, build_option, segment_starts, trapped_states
     from covering.types import kept_rows
@@ -303,12 +318,14 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
     if settings.data == "outside-traps":   # f, beta' and the goal reward outside the traps
         f_data = kept_rows(data, ~trapped & ~trapped_states(trapped, data.continues))
         handling = "excluded"
-    f, stats = train_eigenfunction(f_data, eigen, seed=int(f_rng.integers(2**31)),
-                                   columns=f_columns(settings.f_inputs, data.obs.shape[1]))
+    stats, orient = {"seconds": 0.0}, "none" if f is not None else settings.orient
+    if f is None:
+        f, stats = train_eigenfunction(f_data, eigen, seed=int(f_rng.integers(2**31)),
+                                       columns=f_columns(settings.f_inputs, data.obs.shape[1]))
 
     def fit(rng: np.random.Generator):
         return build_option(data, f, settings.k, option_learner(data, discovery, ddpg),
-                            orient=settings.orient, start_obs=data.obs[segment_starts(data)],
+                            orient=orient, start_obs=data.obs[segment_starts(data)],
                             rng=rng, reward=discovery.option_reward,
                             max_steps=discovery.max_option_steps or None,
                             trapped=trapped, trap_handling=handling, avoid=avoid)
@@ -369,7 +386,8 @@ def discover_point_options(n_options: int, task: str, *, discovery, eigen, ddpg,
                   disable=not progress):
         build = functools.partial(build_point_option, task, tuple(d.option for d in found),
                                   discovery=discovery, eigen=eigen, ddpg=ddpg, seed=seed,
-                                  index=i, observe_block=observe_block, log=log)
+                                  index=i, observe_block=observe_block, log=log,
+                                  previous=found[-1] if found else None)
         if cache is None:
             found.append(build())
             continue

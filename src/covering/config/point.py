@@ -25,6 +25,7 @@ TRAP_HANDLING = ("kept", "excluded", "unrewarded")
 INITIATIONS = ("complement", "outside-traps")
 OPTION_DATA = ("all", "outside-traps")
 RESTARTS = ("never", "traps")
+LATER_ENDS = ("one", "both")
 
 
 class OptionSettings(NamedTuple):
@@ -62,6 +63,14 @@ class PointDiscoveryConfig:
                                  "behaviour falls into and cannot leave, like PointFall's "
                                  "chasm, is otherwise what f separates first)",
                           choices=OPTION_DATA)
+    later_ends: str = arg("one", "how the options after the first are made: one (each from "
+                                 "a sample of its own, its set at one end of its f, "
+                                 "Algorithm 1) or both (in pairs: the second of a pair, the "
+                                 "third option, the fifth..., is the first's other end, its "
+                                 "set at the k-th percentile of -f over the same data, with a "
+                                 "policy of its own; as covering options join both ends of "
+                                 "the Fiedler vector, where the orientation can pick the "
+                                 "wrong one)", choices=LATER_ENDS)
     later_restart: str = arg("never", "where the episodes sampled for the options after the "
                                       "first restart: never (Algorithm 1: at the goal and the "
                                       "time limit) or traps (also where they fall into a trap "
@@ -152,6 +161,7 @@ class PointDiscoveryConfig:
         require_choice("later_orient", self.later_orient, ("same", *ORIENTATIONS))
         require_choice("later_data", self.later_data, OPTION_DATA)
         require_choice("later_restart", self.later_restart, RESTARTS)
+        require_choice("later_ends", self.later_ends, LATER_ENDS)
         require(self.later_data == "all" or self.option_reward == "goal",
                 f"later_data {self.later_data} changes the goal reward: set option_reward "
                 f"goal, got {self.option_reward}")
@@ -165,6 +175,10 @@ class PointDiscoveryConfig:
         (so it is cached once for every choice of them)."""
         return dataclasses.replace(self, **{f.name: f.default for f in dataclasses.fields(self)
                                             if f.name.startswith("later_")})
+
+    def other_end(self, index: int) -> bool:
+        """Whether option `index` is the other end of option `index - 1`'s f (later_ends)."""
+        return self.later_ends == "both" and index >= 2 and index % 2 == 0
 
     def for_option(self, index: int) -> OptionSettings:
         """The k, f inputs, orientation and data of option `index` (0: the first, which the
@@ -227,6 +241,10 @@ class PointRunConfig:
         require(self.method != "diayn" or self.options <= self.diayn.skills,
                 f"method diayn with options {self.options} needs at least that many skills, "
                 f"got diayn.skills {self.diayn.skills}")
+        require(self.method != "dco-online" or (self.discovery.later_ends == "one"
+                                                 and self.discovery.first_policy_fits == 1),
+                "dco-online builds each option from the agent's own data: discovery.later_ends "
+                "both and first_policy_fits above 1 are offline only, leave them at one and 1")
         require(self.option_steps >= 0,
                  f"option_steps must be >= 0 (0: the options' own cap), got {self.option_steps}")
         require(self.replay >= self.dqn.batch_size,
