@@ -497,3 +497,49 @@ def test_later_ends_both_makes_option_3_the_other_end_of_option_2():
     assert not PointDiscoveryConfig().other_end(2)
     with pytest.raises(ConfigError, match="offline only"):
         PointRunConfig(method="dco-online", discovery=PointDiscoveryConfig(later_ends="both"))
+
+
+def test_an_opening_option_runs_first_in_every_episode():
+    """sample_point(opening=): each episode runs the option (east to x > 6) before the random
+    walk, so every episode gets past x = 6, which 4 random walks of 300 steps never do; the
+    first action of each episode is the option's."""
+    from covering.options import Option, segment_starts
+
+    def east(obs):
+        return np.stack([np.where(np.abs(obs[:, 2]) < 0.3, 1.0, 0.0),
+                         np.clip(-obs[:, 2], -0.25, 0.25)], axis=1)
+
+    option = Option(initiation=lambda obs: obs[:, 0] <= 6, termination=lambda obs: obs[:, 0] > 6,
+                    policy=east, threshold=6.0, max_steps=300)
+    alone = sample_point("maze", 4, 300, np.random.default_rng(0))
+    opened = sample_point("maze", 4, 300, np.random.default_rng(0), opening=option)
+    starts = segment_starts(opened)
+    assert len(starts) == 4 and alone.next_obs[:, 0].max() < 6
+    ends = np.append(starts[1:], opened.size)
+    assert all(opened.next_obs[a:b, 0].max() > 6 for a, b in zip(starts, ends, strict=True))
+    np.testing.assert_allclose(opened.action[starts], east(opened.obs[starts]))
+
+
+def test_later_opening_previous_opens_option_2s_episodes_with_option_1():
+    """later_opening previous changes option 2's data only (option 1 is the same); online
+    discovery refuses it in one line."""
+    from covering.config import ConfigError, DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.config.point import PointRunConfig
+    from covering.point_discovery import discover_point_options
+
+    def discover(opening):
+        return discover_point_options(
+            2, "maze", discovery=PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=30,
+                                                      later_opening=opening),
+            eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+            ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
+                            train_steps=10), seed=3)
+
+    plain, opened = discover("none"), discover("previous")
+    assert opened[0].option.threshold == plain[0].option.threshold
+    assert opened[1].option.threshold != plain[1].option.threshold
+    with pytest.raises(ConfigError, match="offline only"):
+        PointRunConfig(method="dco-online",
+                       discovery=PointDiscoveryConfig(later_opening="previous"))
+    with pytest.raises(ConfigError, match="later_opening must be one of"):
+        PointDiscoveryConfig(later_opening="first")

@@ -26,6 +26,7 @@ INITIATIONS = ("complement", "outside-traps")
 OPTION_DATA = ("all", "outside-traps")
 RESTARTS = ("never", "traps")
 LATER_ENDS = ("one", "both")
+OPENINGS = ("none", "previous")
 
 
 class OptionSettings(NamedTuple):
@@ -71,6 +72,13 @@ class PointDiscoveryConfig:
                                  "policy of its own; as covering options join both ends of "
                                  "the Fiedler vector, where the orientation can pick the "
                                  "wrong one)", choices=LATER_ENDS)
+    later_opening: str = arg("none", "how each episode sampled for the options after the "
+                                     "first opens: none (Algorithm 1: the random behaviour "
+                                     "from the first step) or previous (the option before it "
+                                     "is run first, to its set or its cap, and the random "
+                                     "behaviour goes on from there: the walk starts where the "
+                                     "last option leads, like PointFall's far side past the "
+                                     "bridge option 1 builds)", choices=OPENINGS)
     later_restart: str = arg("never", "where the episodes sampled for the options after the "
                                       "first restart: never (Algorithm 1: at the goal and the "
                                       "time limit) or traps (also where they fall into a trap "
@@ -162,6 +170,7 @@ class PointDiscoveryConfig:
         require_choice("later_data", self.later_data, OPTION_DATA)
         require_choice("later_restart", self.later_restart, RESTARTS)
         require_choice("later_ends", self.later_ends, LATER_ENDS)
+        require_choice("later_opening", self.later_opening, OPENINGS)
         require(self.later_data == "all" or self.option_reward == "goal",
                 f"later_data {self.later_data} changes the goal reward: set option_reward "
                 f"goal, got {self.option_reward}")
@@ -242,9 +251,11 @@ class PointRunConfig:
                 f"method diayn with options {self.options} needs at least that many skills, "
                 f"got diayn.skills {self.diayn.skills}")
         require(self.method != "dco-online" or (self.discovery.later_ends == "one"
-                                                 and self.discovery.first_policy_fits == 1),
+                                                 and self.discovery.first_policy_fits == 1
+                                                 and self.discovery.later_opening == "none"),
                 "dco-online builds each option from the agent's own data: discovery.later_ends "
-                "both and first_policy_fits above 1 are offline only, leave them at one and 1")
+                "both, later_opening previous and first_policy_fits above 1 are offline only, "
+                "leave them at one, none and 1")
         require(self.option_steps >= 0,
                  f"option_steps must be >= 0 (0: the options' own cap), got {self.option_steps}")
         require(self.replay >= self.dqn.batch_size,
