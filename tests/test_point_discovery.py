@@ -89,14 +89,24 @@ def test_an_action_repeat_holds_each_random_action_and_walks_further():
         sample_point("maze", 1, 1, np.random.default_rng(0), action_repeat=0)
 
 
+def east(obs):
+    """Drive east: turn to heading 0, then move at full speed."""
+    return np.stack([np.where(np.abs(obs[:, 2]) < 0.3, 1.0, 0.0),
+                     np.clip(-obs[:, 2], -0.25, 0.25)], axis=1)
+
+
+def east_option(max_steps: int):
+    """An option that drives east until x > 6, available west of it."""
+    from covering.options import Option
+
+    return Option(initiation=lambda obs: obs[:, 0] <= 6, termination=lambda obs: obs[:, 0] > 6,
+                  policy=east, threshold=6.0, max_steps=max_steps)
+
+
 def test_reach_trials_of_an_option_that_drives_east():
     """An option that drives along +x (the start faces a random way: turn first) and ends
     past x = 3: reached every time, in a few dozen steps; a cap of 2 steps reaches nothing."""
     from covering.options import Option
-
-    def east(obs):
-        turn = np.clip(-obs[:, 2], -0.25, 0.25)
-        return np.stack([np.where(np.abs(obs[:, 2]) < 0.3, 1.0, 0.0), turn], axis=1)
 
     option = Option(initiation=lambda obs: obs[:, 0] <= 3, termination=lambda obs: obs[:, 0] > 3,
                     policy=east, threshold=3.0, max_steps=200)
@@ -145,14 +155,7 @@ def test_reach_trials_record_a_fall_into_the_chasm():
 def test_sampling_with_an_option_runs_it_to_its_set():
     """With an option that drives east until x > 6 available west of x = 6, the behaviour
     runs it there: the data reach further east than the primitives alone do."""
-    from covering.options import Option
-
-    def east(obs):
-        return np.stack([np.where(np.abs(obs[:, 2]) < 0.3, 1.0, 0.0),
-                         np.clip(-obs[:, 2], -0.25, 0.25)], axis=1)
-
-    option = Option(initiation=lambda obs: obs[:, 0] <= 6, termination=lambda obs: obs[:, 0] > 6,
-                    policy=east, threshold=6.0, max_steps=100)
+    option = east_option(100)
     alone = sample_point("maze", 4, 300, np.random.default_rng(0))
     with_option = sample_point("maze", 4, 300, np.random.default_rng(0), options=(option,))
     assert with_option.obs[:, 0].max() > 6 > alone.obs[:, 0].max()
@@ -503,14 +506,9 @@ def test_an_opening_option_runs_first_in_every_episode():
     """sample_point(opening=): each episode runs the option (east to x > 6) before the random
     walk, so every episode gets past x = 6, which 4 random walks of 300 steps never do; the
     first action of each episode is the option's."""
-    from covering.options import Option, segment_starts
+    from covering.options import segment_starts
 
-    def east(obs):
-        return np.stack([np.where(np.abs(obs[:, 2]) < 0.3, 1.0, 0.0),
-                         np.clip(-obs[:, 2], -0.25, 0.25)], axis=1)
-
-    option = Option(initiation=lambda obs: obs[:, 0] <= 6, termination=lambda obs: obs[:, 0] > 6,
-                    policy=east, threshold=6.0, max_steps=300)
+    option = east_option(300)
     alone = sample_point("maze", 4, 300, np.random.default_rng(0))
     opened = sample_point("maze", 4, 300, np.random.default_rng(0), opening=option)
     starts = segment_starts(opened)
