@@ -230,8 +230,7 @@ def build_point_option(task: str, options: tuple, *, discovery, eigen, ddpg, see
                            observe_block=observe_block)
         draw = np.random.default_rng([seed, 8, index - 1]).integers(2**31)
         trapped = (discovery_traps(data, discovery, np.random.default_rng(draw))
-                   if discovery.traps != "kept" or discovery.for_option(index).data != "all"
-                   else None)
+                   if discovery.finds_traps(index) else None)
         return point_option(data, discovery, eigen, ddpg, rng,
                             np.random.default_rng([seed, 8, index]), index, started, log=log,
                             trapped=trapped, f=previous.eigenfunction.flipped())
@@ -316,7 +315,7 @@ def point_option(data: Transitions, discovery, eigen, ddpg, f_rng: np.random.Gen
     if discovery.initiation == "outside-traps":
         marks, avoid = discovery_trap_region(
             data, discovery, np.random.default_rng(policy_rng.integers(2**31)))
-    if trapped is None and (discovery.traps != "kept" or settings.data == "outside-traps"):
+    if trapped is None and discovery.finds_traps(index):
         trapped = marks if marks is not None else discovery_traps(
             data, discovery, np.random.default_rng(policy_rng.integers(2**31)))
     f_data, handling = data, "unrewarded" if discovery.traps == "unrewarded" else "excluded"

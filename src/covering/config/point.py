@@ -189,6 +189,11 @@ class PointDiscoveryConfig:
         """Whether option `index` is the other end of option `index - 1`'s f (later_ends)."""
         return self.later_ends == "both" and index >= 2 and index % 2 == 0
 
+    def finds_traps(self, index: int) -> bool:
+        """Whether option `index` needs its data's traps: traps not kept, or made from the
+        data outside them."""
+        return self.traps != "kept" or self.for_option(index).data == "outside-traps"
+
     def for_option(self, index: int) -> OptionSettings:
         """The k, f inputs, orientation and data of option `index` (0: the first, which the
         later_ settings leave alone)."""
