@@ -510,12 +510,65 @@ def test_an_opening_option_runs_first_in_every_episode():
 
     option = east_option(300)
     alone = sample_point("maze", 4, 300, np.random.default_rng(0))
-    opened = sample_point("maze", 4, 300, np.random.default_rng(0), opening=option)
+    opened = sample_point("maze", 4, 300, np.random.default_rng(0), opening=(option,))
     starts = segment_starts(opened)
     assert len(starts) == 4 and alone.next_obs[:, 0].max() < 6
     ends = np.append(starts[1:], opened.size)
     assert all(opened.next_obs[a:b, 0].max() > 6 for a, b in zip(starts, ends, strict=True))
     np.testing.assert_allclose(opened.action[starts], east(opened.obs[starts]))
+
+
+def test_opening_options_run_in_turn():
+    """sample_point(opening=(to 3, to 6)): the second runs from where the first stopped, so
+    the step after an episode first gets past x = 3 is the second option's (east), not a
+    random primitive; and every episode then gets past x = 6."""
+    from covering.options import Option, segment_starts
+
+    to_3 = Option(initiation=lambda obs: obs[:, 0] <= 3, termination=lambda obs: obs[:, 0] > 3,
+                  policy=east, threshold=3.0, max_steps=300)
+    opened = sample_point("maze", 3, 300, np.random.default_rng(1),
+                          opening=(to_3, east_option(300)))
+    starts = segment_starts(opened)
+    ends = np.append(starts[1:], opened.size)
+    for a, b in zip(starts, ends, strict=True):
+        past_3 = a + int(np.argmax(opened.obs[a:b, 0] > 3))
+        assert opened.obs[past_3 - 1, 0] <= 3 < opened.obs[past_3, 0]
+        np.testing.assert_allclose(opened.action[past_3], east(opened.obs[past_3:past_3 + 1])[0])
+        assert opened.next_obs[a:b, 0].max() > 6
+
+
+def test_later_opening_and_walk_choose_what_option_2s_episodes_run():
+    """later_opening: none runs nothing first, previous the last option, all each in turn;
+    later_walk primitives samples option 2's data as the primitives-only walk, options (the
+    default) with the options so far; the first option's data is never changed."""
+    import dataclasses
+
+    from covering.config import ConfigError, PointDiscoveryConfig
+    from covering.config.point import PointRunConfig
+    from covering.point_discovery import option_data
+
+    a, b = east_option(50), east_option(60)
+    assert PointDiscoveryConfig().opening((a, b)) == ()
+    assert PointDiscoveryConfig(later_opening="previous").opening((a, b)) == (b,)
+    assert PointDiscoveryConfig(later_opening="all").opening((a, b)) == (a, b)
+    settings = PointDiscoveryConfig(episodes=2, steps=120)
+
+    def data(discovery, index=1):
+        return option_data("maze", (a,), discovery, np.random.default_rng(4), seed=0,
+                           index=index, observe_block=False)
+
+    alone = sample_point("maze", 2, 120, np.random.default_rng(4))
+    primitives = data(dataclasses.replace(settings, later_walk="primitives"))
+    np.testing.assert_array_equal(primitives.obs, alone.obs)
+    assert not np.array_equal(data(settings).obs, alone.obs)
+    np.testing.assert_array_equal(
+        data(dataclasses.replace(settings, later_walk="primitives", later_opening="previous"),
+             index=0).obs, data(settings, index=0).obs)
+    with pytest.raises(ConfigError, match="offline only"):
+        PointRunConfig(method="dco-online",
+                       discovery=PointDiscoveryConfig(later_walk="primitives"))
+    with pytest.raises(ConfigError, match="later_walk must be one of"):
+        PointDiscoveryConfig(later_walk="none")
 
 
 def test_later_opening_previous_opens_option_2s_episodes_with_option_1():

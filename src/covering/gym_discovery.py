@@ -44,7 +44,7 @@ def sample_env(env: gym.Env, episodes: int, steps: int, rng: np.random.Generator
                options: tuple = (), primitive: Callable | None = None, action_repeat: int = 1,
                reset_options: Callable | None = None, clip: tuple | None = None,
                restart: Callable[[np.ndarray], np.ndarray] | None = None,
-               opening=None, progress: bool = False, desc: str = "sample") -> Transitions:
+               opening: tuple = (), progress: bool = False, desc: str = "sample") -> Transitions:
     """`episodes` episodes of at most `steps` steps of the uniform random behaviour in `env`:
     at every decision a uniform choice among a primitive (`primitive(rng)`, held for
     `action_repeat` steps; by default uniform over the action space) and each option whose
@@ -57,9 +57,10 @@ def sample_env(env: gym.Env, episodes: int, steps: int, rng: np.random.Generator
     where it arrives in `restart`, and new episodes begin until the budget is spent, so
     that steps a trap would hold go to the rest of the state space instead.
 
-    With `opening` (an option) each episode whose start its initiation set holds runs it
-    first, until it stops, and the random behaviour goes on from wherever it left the agent:
-    the walk starts where that option leads, in the episode's own steps."""
+    With `opening` (options) each episode first runs each of them in turn, one whose
+    initiation set holds where the one before stopped, until it stops (an option whose set
+    does not hold is passed over), and the random behaviour goes on from wherever they left
+    the agent: the walk starts where those options lead, in the episode's own steps."""
     if episodes < 1 or steps < 1:
         raise ValueError(f"episodes and steps must be positive, got {episodes} and {steps}")
     if action_repeat < 1:
@@ -76,11 +77,14 @@ def sample_env(env: gym.Env, episodes: int, steps: int, rng: np.random.Generator
         current, _ = env.reset(seed=int(rng.integers(2**31)), options=start)
         current = np.asarray(current)
         running, ran = None, 0   # the option being run, and its steps so far
-        if opening is not None and opening.initiation(current[None])[0]:
-            running = opening
+        pending = list(opening)  # the opening options not yet run
         held = 0                 # steps the primitive's action has left
         length = steps if restart is None else min(steps, budget - len(obs))
         for t in range(length):
+            while running is None and pending:
+                first = pending.pop(0)
+                if first.initiation(current[None])[0]:
+                    running, ran = first, 0
             if running is None and held == 0:
                 choices = [None, *(o for o in options if o.initiation(current[None])[0])]
                 pick = int(rng.integers(len(choices))) if len(choices) > 1 else 0

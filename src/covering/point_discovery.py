@@ -30,7 +30,7 @@ from covering.types import Transitions
 
 def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator, *,
                  options: tuple = (), starts: str = "fixed", observe_block: bool = False,
-                 action_repeat: int = 1, restart=None, opening=None,
+                 action_repeat: int = 1, restart=None, opening: tuple = (),
                  progress: bool = False) -> Transitions:
     """`episodes` episodes of `steps` steps of the uniform random behaviour in `task`
     (`covering.gym_discovery.sample_env`): at every decision a uniform choice among a
@@ -39,8 +39,8 @@ def sample_point(task: str, episodes: int, steps: int, rng: np.random.Generator,
     episode that reaches the goal ends there. `starts="uniform"` starts each episode at a
     uniformly random free position. Actions are (N, 2) floats, the primitive ones taken
     inside options too. `restart` (a `covering.traps.TrapRegion`) spends the same steps over
-    more episodes, each ending where it arrives in the region (`sample_env`); `opening` (an
-    option) is run first in each episode (`sample_env`)."""
+    more episodes, each ending where it arrives in the region (`sample_env`); `opening`
+    (options) are run first in each episode, in turn (`sample_env`)."""
     if starts not in ("fixed", "uniform"):
         raise ValueError(f"starts must be fixed or uniform, got {starts!r}")
     env = PointEnv(task, observe_block=observe_block)
@@ -254,11 +254,14 @@ def option_data(task: str, options: tuple, discovery, rng: np.random.Generator, 
     behaviour with `options`. With `discovery.later_restart` "traps" an option after the first
     samples twice: the traps of the first sample (`find_trap_region`, drawn from (seed, 9,
     index)) end the episodes of the second, which is returned. With `discovery.later_opening`
-    "previous" every episode of an option after the first opens with the option before it."""
-    opening = options[-1] if index and discovery.later_opening == "previous" else None
+    "previous" every episode of an option after the first opens with the option before it,
+    with "all" with each option so far in turn; with `discovery.later_walk` "primitives" the
+    random behaviour of an option after the first picks among primitives alone."""
+    opening = discovery.opening(options) if index else ()
+    walk = options if not index or discovery.later_walk == "options" else ()
 
     def sample(restart=None):
-        return sample_point(task, discovery.episodes, discovery.steps, rng, options=options,
+        return sample_point(task, discovery.episodes, discovery.steps, rng, options=walk,
                             observe_block=observe_block, action_repeat=discovery.action_repeat,
                             restart=restart, opening=opening)
 

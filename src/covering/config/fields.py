@@ -76,7 +76,7 @@ ADDED_SETTINGS = {"discovery.policy_inputs": "observation", "discovery.action_re
                   "discovery.later_f_inputs": "same", "discovery.later_orient": "same",
                   "discovery.later_data": "all", "discovery.later_restart": "never",
                   "discovery.first_policy_fits": 1, "discovery.later_ends": "one",
-                  "discovery.later_opening": "none"}
+                  "discovery.later_opening": "none", "discovery.later_walk": "options"}
 """Settings added after results made without them existed (run ids, cached options), each by
 its dotted path with the value that reproduces those results."""
 

@@ -26,7 +26,8 @@ INITIATIONS = ("complement", "outside-traps")
 OPTION_DATA = ("all", "outside-traps")
 RESTARTS = ("never", "traps")
 LATER_ENDS = ("one", "both")
-OPENINGS = ("none", "previous")
+OPENINGS = ("none", "previous", "all")
+WALKS = ("options", "primitives")
 
 
 class OptionSettings(NamedTuple):
@@ -74,11 +75,21 @@ class PointDiscoveryConfig:
                                  "wrong one)", choices=LATER_ENDS)
     later_opening: str = arg("none", "how each episode sampled for the options after the "
                                      "first opens: none (Algorithm 1: the random behaviour "
-                                     "from the first step) or previous (the option before it "
+                                     "from the first step), previous (the option before it "
                                      "is run first, to its set or its cap, and the random "
                                      "behaviour goes on from there: the walk starts where the "
                                      "last option leads, like PointFall's far side past the "
-                                     "bridge option 1 builds)", choices=OPENINGS)
+                                     "bridge option 1 builds) or all (each option so far "
+                                     "in turn, the first from the episode's start: the walk "
+                                     "starts where the chain of options leads)",
+                              choices=OPENINGS)
+    later_walk: str = arg("options", "what the random behaviour of the options after the "
+                                     "first picks among: options (Algorithm 1: primitives "
+                                     "and each option so far) or primitives (primitives "
+                                     "alone: after an opening, the walk goes on from where "
+                                     "the options lead instead of being pulled back to "
+                                     "their sets, each of which a random pick of its option "
+                                     "returns to)", choices=WALKS)
     later_restart: str = arg("never", "where the episodes sampled for the options after the "
                                       "first restart: never (Algorithm 1: at the goal and the "
                                       "time limit) or traps (also where they fall into a trap "
@@ -171,6 +182,7 @@ class PointDiscoveryConfig:
         require_choice("later_restart", self.later_restart, RESTARTS)
         require_choice("later_ends", self.later_ends, LATER_ENDS)
         require_choice("later_opening", self.later_opening, OPENINGS)
+        require_choice("later_walk", self.later_walk, WALKS)
         require(self.later_data == "all" or self.option_reward == "goal",
                 f"later_data {self.later_data} changes the goal reward: set option_reward "
                 f"goal, got {self.option_reward}")
@@ -188,6 +200,11 @@ class PointDiscoveryConfig:
     def other_end(self, index: int) -> bool:
         """Whether option `index` is the other end of option `index - 1`'s f (later_ends)."""
         return self.later_ends == "both" and index >= 2 and index % 2 == 0
+
+    def opening(self, options: tuple) -> tuple:
+        """The options an episode sampled for an option after the first runs first, given the
+        options so far (later_opening)."""
+        return {"none": (), "previous": options[-1:], "all": options}[self.later_opening]
 
     def finds_traps(self, index: int) -> bool:
         """Whether option `index` needs its data's traps: traps not kept, or made from the
@@ -257,10 +274,11 @@ class PointRunConfig:
                 f"got diayn.skills {self.diayn.skills}")
         require(self.method != "dco-online" or (self.discovery.later_ends == "one"
                                                  and self.discovery.first_policy_fits == 1
-                                                 and self.discovery.later_opening == "none"),
+                                                 and self.discovery.later_opening == "none"
+                                                 and self.discovery.later_walk == "options"),
                 "dco-online builds each option from the agent's own data: discovery.later_ends "
-                "both, later_opening previous and first_policy_fits above 1 are offline only, "
-                "leave them at one, none and 1")
+                "both, later_opening, later_walk primitives and first_policy_fits above 1 are "
+                "offline only, leave them at one, none, options and 1")
         require(self.option_steps >= 0,
                  f"option_steps must be >= 0 (0: the options' own cap), got {self.option_steps}")
         require(self.replay >= self.dqn.batch_size,
