@@ -25,6 +25,7 @@ from covering.learners.tabular import ObservationIndex, TabularQLearner
 from covering.options import (
     Option,
     build_option,
+    candidate_entry_steps,
     distant_needs_flip,
     farther_needs_flip,
     first_entry_steps,
@@ -544,6 +545,41 @@ def test_latest_orientation_breaks_the_median_tie_by_the_mean_entry():
                              reward="goal")
     assert f.sign == -1 and option.termination(np.array([[1.0]]))[0]
     assert not option.termination(np.array([[-1.0]]))[0]
+
+
+def test_latest_untrapped_times_the_sets_outside_the_traps():
+    """Five segments of 10 steps. Segments 0, 1 and 4 fall into a trap at step 1 (f 3.0, 3.1
+    and 3.2 there, 2 after); segments 2 and 3 stay outside, with f -1 at steps 1 and 2 and +1
+    at steps 8 and 9. Over all 50 states the k = 5 sets are f > 2.55 (the three trap
+    entries, entered at step 1: mean entry (1 + 1 + 10 + 10 + 1) / 5 = 4.6) and f < 0 (6.6),
+    so "latest" keeps f. Over the 23 states outside the trap they are f > 0.9 (9.4) and
+    f < -0.9 (6.6), so "latest-untrapped" flips it, and the set is f > 0.9."""
+    f_values = np.zeros(50)
+    trapped = np.zeros(50, dtype=bool)
+    for segment, entry in ((0, 3.0), (1, 3.1), (4, 3.2)):
+        f_values[segment * 10 + 1:segment * 10 + 10] = 2.0
+        f_values[segment * 10 + 1] = entry
+        trapped[segment * 10:segment * 10 + 10] = True   # the next state is in the trap
+    f_values[[21, 32]], f_values[[28, 39]] = -1.0, 1.0
+    continues = np.tile(np.r_[np.ones(9, bool), False], 5)
+    outside = ~trapped_states(trapped, continues)
+    assert outside.sum() == 23
+    assert candidate_entry_steps(f_values, continues, 5, statistic=np.mean) == (6.6, 4.6)
+    assert candidate_entry_steps(f_values, continues, 5, statistic=np.mean,
+                                 among=outside) == (6.6, 9.4)
+    assert farther_needs_flip(f_values, continues, 5, statistic=np.mean) is False
+    assert farther_needs_flip(f_values, continues, 5, statistic=np.mean, among=outside) is True
+    x = f_values[:, None]
+    data = Transitions(x, np.zeros(50, dtype=np.int64), x, continues)
+    option, f = build_option(data, ColumnEigenfunction(), 5, RecordingLearner(),
+                             orient="latest-untrapped", reward="goal", trapped=trapped)
+    assert f.sign == -1
+    assert option.termination(np.array([[1.0]]))[0] and not option.termination(np.array([[0.5]]))[0]
+    with pytest.raises(ConfigError, match="pass trapped="):
+        build_option(data, ColumnEigenfunction(), 5, RecordingLearner(),
+                     orient="latest-untrapped", reward="goal")
+    with pytest.raises(ConfigError, match="not both"):
+        candidate_entry_steps(f_values, continues, 5, (f_values, continues), among=outside)
 
 
 def test_farthest_primitive_times_the_sets_on_reference_walks():

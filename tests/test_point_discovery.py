@@ -571,6 +571,19 @@ def test_later_opening_and_walk_choose_what_option_2s_episodes_run():
         PointDiscoveryConfig(later_walk="none")
 
 
+def test_latest_untrapped_needs_the_traps_found():
+    """orient latest-untrapped compares sets outside the data's traps: refused in one line
+    where no traps are found, accepted where they are."""
+    from covering.config import ConfigError, PointDiscoveryConfig
+
+    for settings in ({"orient": "latest-untrapped"}, {"later_orient": "latest-untrapped"}):
+        with pytest.raises(ConfigError, match="latest-untrapped compares sets outside"):
+            PointDiscoveryConfig(**settings)
+    assert PointDiscoveryConfig(orient="latest-untrapped", traps="unrewarded").finds_traps(0)
+    assert PointDiscoveryConfig(later_orient="latest-untrapped",
+                                later_data="outside-traps").finds_traps(1)
+
+
 def test_later_opening_previous_opens_option_2s_episodes_with_option_1():
     """later_opening previous changes option 2's data only (option 1 is the same); online
     discovery refuses it in one line."""

@@ -24,7 +24,7 @@ from typing import Protocol
 
 import numpy as np
 
-from covering.config import WALK_ORIENTATIONS, ConfigError
+from covering.config import ORIENTATIONS, TRAP_ORIENTATIONS, WALK_ORIENTATIONS, ConfigError
 from covering.types import Transitions
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -167,11 +167,22 @@ def first_entry_steps(in_set: np.ndarray, continues: np.ndarray) -> np.ndarray:
 
 def candidate_entry_steps(f_values: np.ndarray, continues: np.ndarray, k: float,
                           reference: tuple[np.ndarray, np.ndarray] | None = None,
-                          statistic=np.median) -> tuple[float, float]:
+                          statistic=np.median, among: np.ndarray | None = None
+                          ) -> tuple[float, float]:
     """Median (or `statistic`) first-entry steps of the two candidate sets, the k-th
     percentile sets of f and of -f (percentiles of `f_values`), over the trajectories of
     `f_values` and `continues`, or of `reference` (f over other trajectories, and their
-    `continues`)."""
+    `continues`). With `among` ((N,) bool over `f_values`' states; not with `reference`) each
+    candidate set is the k-th percentile set over those states, and only they enter it."""
+    if among is not None:
+        if reference is not None:
+            raise ConfigError("candidate sets among some states are timed on their own "
+                              "trajectories: pass among= or reference=, not both")
+        low = first_entry_steps((f_values < np.percentile(f_values[among], k)) & among,
+                                continues)
+        high = first_entry_steps((-f_values < np.percentile(-f_values[among], k)) & among,
+                                 continues)
+        return float(statistic(low)), float(statistic(high))
     timed, timed_continues = (f_values, continues) if reference is None else reference
     low = statistic(first_entry_steps(timed < np.percentile(f_values, k), timed_continues))
     high = statistic(first_entry_steps(-timed < np.percentile(-f_values, k), timed_continues))
@@ -180,11 +191,11 @@ def candidate_entry_steps(f_values: np.ndarray, continues: np.ndarray, k: float,
 
 def farther_needs_flip(f_values: np.ndarray, continues: np.ndarray, k: float,
                        reference: tuple[np.ndarray, np.ndarray] | None = None,
-                       statistic=np.median) -> bool | None:
+                       statistic=np.median, among: np.ndarray | None = None) -> bool | None:
     """True when the trajectories (see `candidate_entry_steps`) enter the set of -f later than
     that of f, False when earlier, None on a tie. The median ("farthest") ties where most
     trajectories enter neither set; the mean ("latest") counts how many do."""
-    kept, flipped = candidate_entry_steps(f_values, continues, k, reference, statistic)
+    kept, flipped = candidate_entry_steps(f_values, continues, k, reference, statistic, among)
     return None if kept == flipped else bool(flipped > kept)
 
 
@@ -229,8 +240,11 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     `reference`, walks over primitives alone, enter later), or "distant" (the candidate set
     whose f values lie farther from the starts', `distant_needs_flip`), or "latest" (as
     "farthest" by the mean first-entry step, a trajectory that never enters counting its
-    length: the median ties where most enter neither). `start_obs` are those
-    start states; by default the first state of every trajectory segment of `transitions`.
+    length: the median ties where most enter neither), or "latest-untrapped" (as "latest",
+    each candidate set the k-th percentile set over the states outside the traps `trapped`
+    marks, entered only there: the part of each set the goal reward pays for, where a trap
+    the behaviour falls into early would otherwise make its end of f look near). `start_obs`
+    are those start states; by default the first state of every trajectory segment of `transitions`.
     `reward` is what the policy learns from: "pseudo" (the paper's f(s) - f(s')) or "goal"
     (`goal_reward`); `max_steps` caps one run. `trapped` (N,) bool marks the transitions whose
     next state lies in a trap, a region the behaviour never leaves once in it
@@ -241,9 +255,12 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     not start either: its initiation set is the complement of the termination set and of
     `avoid`.
     """
-    if orient not in WALK_ORIENTATIONS:
-        raise ConfigError(f"orient must be one of {', '.join(WALK_ORIENTATIONS)}, got "
-                          f"{orient!r}")
+    orientations = (*WALK_ORIENTATIONS, *TRAP_ORIENTATIONS[len(ORIENTATIONS):])
+    if orient not in orientations:
+        raise ConfigError(f"orient must be one of {', '.join(orientations)}, got {orient!r}")
+    if orient == "latest-untrapped" and trapped is None:
+        raise ConfigError("orient latest-untrapped compares the sets outside the data's traps: "
+                          "pass trapped= (the transitions that end in a trap)")
     if reward not in OPTION_REWARDS:
         raise ConfigError(f"reward must be one of {', '.join(OPTION_REWARDS)}, got {reward!r}")
     if orient == "farthest-primitive" and reference is None:
@@ -271,8 +288,11 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
         elif orient == "farthest-primitive":
             flip = farther_needs_flip(f_s, transitions.continues, k,
                                       (eigenfunction(reference.obs), reference.continues))
-        elif orient == "latest":
-            flip = farther_needs_flip(f_s, transitions.continues, k, statistic=np.mean)
+        elif orient in ("latest", "latest-untrapped"):
+            among = (None if orient == "latest"
+                     else ~trapped_states(trapped, transitions.continues))
+            flip = farther_needs_flip(f_s, transitions.continues, k, statistic=np.mean,
+                                      among=among)
         elif orient == "distant":
             flip = distant_needs_flip(f_s, eigenfunction(start_obs), k)
         if flip is None:

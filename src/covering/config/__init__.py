@@ -20,6 +20,7 @@ from covering.config.fields import (
     OPTION_REWARDS,
     ORIENTATIONS,
     PINBALL_METHODS,
+    TRAP_ORIENTATIONS,
     WALK_ORIENTATIONS,
     ConfigError,
     arg,
@@ -56,7 +57,8 @@ from covering.config.point import (
 __all__ = [
     "ADDED_SETTINGS", "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES", "ONLINE_DATA", "ONLINE_KEEP",
     "OPTION_LEARNERS", "OPTION_REWARDS", "ORIENTATIONS", "PINBALL_METHODS", "POINT_DIAYN",
-    "POINT_F_INPUTS", "POINT_TASKS", "WALK_ORIENTATIONS", "ConfigError", "CoverTimeRunConfig",
+    "POINT_F_INPUTS", "POINT_TASKS", "TRAP_ORIENTATIONS", "WALK_ORIENTATIONS", "ConfigError",
+    "CoverTimeRunConfig",
     "CoverageRunConfig", "DDPGConfig", "DIAYNConfig", "DQNConfig", "DiscoveryConfig",
     "EigenConfig", "EigenRunConfig", "GridSampleConfig", "OnlineConfig", "OptionConfig",
     "PinballDiscoveryConfig", "PinballRunConfig", "PointDiscoveryConfig", "PointRunConfig",

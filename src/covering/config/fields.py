@@ -12,6 +12,8 @@ from dataclasses import field
 ORIENTATIONS = ("away", "toward", "none", "farthest", "distant", "latest")
 # and the one that also needs walks over primitives alone (Pinball discovery samples them)
 WALK_ORIENTATIONS = (*ORIENTATIONS, "farthest-primitive")
+TRAP_ORIENTATIONS = (*ORIENTATIONS, "latest-untrapped")
+"""The orientations of options built where the data's traps are found (the point tasks)."""
 OPTION_REWARDS = ("goal", "pseudo")   # covering.options.build_option
 
 

@@ -9,8 +9,8 @@ from typing import NamedTuple
 from covering.config.diayn import POINT_DIAYN, DIAYNConfig
 from covering.config.fields import (
     OPTION_REWARDS,
-    ORIENTATIONS,
     PINBALL_METHODS,
+    TRAP_ORIENTATIONS,
     arg,
     require,
     require_agent_fields,
@@ -57,7 +57,7 @@ class PointDiscoveryConfig:
                               choices=("same", *POINT_F_INPUTS))
     later_orient: str = arg("same", "sign of the f of the options after the first: same "
                                     "(orient) or one of orient's choices",
-                            choices=("same", *ORIENTATIONS))
+                            choices=("same", *TRAP_ORIENTATIONS))
     later_data: str = arg("all", "what the options after the first are made from: all "
                                  "(Algorithm 1: every transition) or outside-traps (f, beta' "
                                  "and the goal reward from the transitions in none of the "
@@ -108,8 +108,11 @@ class PointDiscoveryConfig:
                               "distant (the end of f farther in f from the start: away "
                               "without the median, which an agent's trap can crowd), or "
                               "latest (as farthest, by the mean first entry: where most "
-                              "episodes enter neither set)",
-                      choices=ORIENTATIONS)
+                              "episodes enter neither set), or latest-untrapped (as latest, "
+                              "each candidate set drawn from and entered in the states outside "
+                              "the data's traps: the part the goal reward pays for; where "
+                              "traps are found)",
+                      choices=TRAP_ORIENTATIONS)
     option_reward: str = arg("goal", "reward of the option policies: goal (+1 on entering the "
                                      "termination set, terminal there; targets clipped to "
                                      "[0, 1]) or pseudo (the paper's f(s) - f(s'))",
@@ -177,7 +180,7 @@ class PointDiscoveryConfig:
         require(self.later_k < 0 or 0 <= self.later_k <= 100,
                 f"later_k must be in [0, 100] (negative: k), got {self.later_k}")
         require_choice("later_f_inputs", self.later_f_inputs, ("same", *POINT_F_INPUTS))
-        require_choice("later_orient", self.later_orient, ("same", *ORIENTATIONS))
+        require_choice("later_orient", self.later_orient, ("same", *TRAP_ORIENTATIONS))
         require_choice("later_data", self.later_data, OPTION_DATA)
         require_choice("later_restart", self.later_restart, RESTARTS)
         require_choice("later_ends", self.later_ends, LATER_ENDS)
@@ -186,7 +189,13 @@ class PointDiscoveryConfig:
         require(self.later_data == "all" or self.option_reward == "goal",
                 f"later_data {self.later_data} changes the goal reward: set option_reward "
                 f"goal, got {self.option_reward}")
-        require_choice("orient", self.orient, ORIENTATIONS)
+        require_choice("orient", self.orient, TRAP_ORIENTATIONS)
+        for index, name in ((0, "orient"), (1, "later_orient")):
+            require(self.for_option(index).orient != "latest-untrapped"
+                    or self.finds_traps(index),
+                    f"{name} latest-untrapped compares sets outside the data's traps, which "
+                    f"are found only with traps excluded or unrewarded (or, for later "
+                    f"options, later_data outside-traps): set one of them")
         require_choice("option_reward", self.option_reward, OPTION_REWARDS)
         require(self.max_option_steps >= 0,
                  f"max_option_steps must be >= 0 (0: no cap), got {self.max_option_steps}")
