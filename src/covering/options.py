@@ -24,7 +24,7 @@ from typing import Protocol
 
 import numpy as np
 
-from covering.config import ORIENTATIONS, TRAP_ORIENTATIONS, WALK_ORIENTATIONS, ConfigError
+from covering.config import BUILD_ORIENTATIONS, ConfigError
 from covering.types import Transitions
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -174,18 +174,15 @@ def candidate_entry_steps(f_values: np.ndarray, continues: np.ndarray, k: float,
     `f_values` and `continues`, or of `reference` (f over other trajectories, and their
     `continues`). With `among` ((N,) bool over `f_values`' states; not with `reference`) each
     candidate set is the k-th percentile set over those states, and only they enter it."""
-    if among is not None:
-        if reference is not None:
-            raise ConfigError("candidate sets among some states are timed on their own "
-                              "trajectories: pass among= or reference=, not both")
-        low = first_entry_steps((f_values < np.percentile(f_values[among], k)) & among,
-                                continues)
-        high = first_entry_steps((-f_values < np.percentile(-f_values[among], k)) & among,
-                                 continues)
-        return float(statistic(low)), float(statistic(high))
-    timed, timed_continues = (f_values, continues) if reference is None else reference
-    low = statistic(first_entry_steps(timed < np.percentile(f_values, k), timed_continues))
-    high = statistic(first_entry_steps(-timed < np.percentile(-f_values, k), timed_continues))
+    if among is not None and reference is not None:
+        raise ConfigError("candidate sets among some states are timed on their own "
+                          "trajectories: pass among= or reference=, not both")
+    kept = np.ones(f_values.shape[0], dtype=bool) if among is None else among
+    low_below, high_below = np.percentile(f_values[kept], k), np.percentile(-f_values[kept], k)
+    timed, timed_continues, inside = ((f_values, continues, kept) if reference is None
+                                      else (*reference, True))
+    low = statistic(first_entry_steps((timed < low_below) & inside, timed_continues))
+    high = statistic(first_entry_steps((-timed < high_below) & inside, timed_continues))
     return float(low), float(high)
 
 
@@ -244,7 +241,8 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     each candidate set the k-th percentile set over the states outside the traps `trapped`
     marks, entered only there: the part of each set the goal reward pays for, where a trap
     the behaviour falls into early would otherwise make its end of f look near). `start_obs`
-    are those start states; by default the first state of every trajectory segment of `transitions`.
+    are those start states; by default the first state of every trajectory segment of
+    `transitions`.
     `reward` is what the policy learns from: "pseudo" (the paper's f(s) - f(s')) or "goal"
     (`goal_reward`); `max_steps` caps one run. `trapped` (N,) bool marks the transitions whose
     next state lies in a trap, a region the behaviour never leaves once in it
@@ -255,9 +253,9 @@ def build_option(transitions: Transitions, eigenfunction, k: float,
     not start either: its initiation set is the complement of the termination set and of
     `avoid`.
     """
-    orientations = (*WALK_ORIENTATIONS, *TRAP_ORIENTATIONS[len(ORIENTATIONS):])
-    if orient not in orientations:
-        raise ConfigError(f"orient must be one of {', '.join(orientations)}, got {orient!r}")
+    if orient not in BUILD_ORIENTATIONS:
+        raise ConfigError(f"orient must be one of {', '.join(BUILD_ORIENTATIONS)}, got "
+                          f"{orient!r}")
     if orient == "latest-untrapped" and trapped is None:
         raise ConfigError("orient latest-untrapped compares the sets outside the data's traps: "
                           "pass trapped= (the transitions that end in a trap)")

@@ -17,6 +17,7 @@ Everything is imported from `covering.config` itself.
 from covering.config.diayn import POINT_DIAYN, DIAYNConfig, SACConfig
 from covering.config.fields import (
     ADDED_SETTINGS,
+    BUILD_ORIENTATIONS,
     OPTION_REWARDS,
     ORIENTATIONS,
     PINBALL_METHODS,
@@ -55,7 +56,8 @@ from covering.config.point import (
 )
 
 __all__ = [
-    "ADDED_SETTINGS", "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES", "ONLINE_DATA", "ONLINE_KEEP",
+    "ADDED_SETTINGS", "BUILD_ORIENTATIONS", "COVER_TIME_METHODS", "F_INPUTS", "OBJECTIVES",
+    "ONLINE_DATA", "ONLINE_KEEP",
     "OPTION_LEARNERS", "OPTION_REWARDS", "ORIENTATIONS", "PINBALL_METHODS", "POINT_DIAYN",
     "POINT_F_INPUTS", "POINT_TASKS", "TRAP_ORIENTATIONS", "WALK_ORIENTATIONS", "ConfigError",
     "CoverTimeRunConfig",

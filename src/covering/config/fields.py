@@ -14,6 +14,8 @@ ORIENTATIONS = ("away", "toward", "none", "farthest", "distant", "latest")
 WALK_ORIENTATIONS = (*ORIENTATIONS, "farthest-primitive")
 TRAP_ORIENTATIONS = (*ORIENTATIONS, "latest-untrapped")
 """The orientations of options built where the data's traps are found (the point tasks)."""
+BUILD_ORIENTATIONS = tuple(dict.fromkeys((*WALK_ORIENTATIONS, *TRAP_ORIENTATIONS)))
+"""Every orientation `covering.options.build_option` takes."""
 OPTION_REWARDS = ("goal", "pseudo")   # covering.options.build_option
 
 
