@@ -331,6 +331,9 @@ def test_for_option_leaves_the_first_option_alone_and_sets_the_later_ones():
     assert tuple(config.for_option(0)) == (10.0, "without-time", "away", "all")
     assert tuple(config.for_option(2)) == (0.5, "position", "distant", "outside-traps")
     assert tuple(PointDiscoveryConfig().for_option(1)) == (10.0, "without-time", "away", "all")
+    first = PointDiscoveryConfig(first_data="outside-traps")
+    assert first.for_option(0).data == "outside-traps" and first.for_option(1).data == "all"
+    assert first.finds_traps(0) and not first.finds_traps(1)
 
 
 def test_later_options_made_outside_traps_take_beta_from_the_states_outside_them():
@@ -365,6 +368,36 @@ def test_later_options_made_outside_traps_take_beta_from_the_states_outside_them
     f_s = later[1].eigenfunction(data.obs)
     assert later[1].option.threshold == percentile_threshold(f_s[outside], 10.0)
     assert later[1].option.threshold != percentile_threshold(f_s, 10.0)
+
+
+def test_first_data_outside_traps_takes_option_1s_beta_from_the_states_outside_them():
+    """first_data outside-traps: option 1's beta' is the k-th percentile of f over the states
+    outside its data's traps (found with the option's first policy draw); a bad choice, or
+    one with the pseudo-reward, is refused in one line."""
+    from covering.config import ConfigError, DDPGConfig, EigenConfig, PointDiscoveryConfig
+    from covering.options import percentile_threshold, trapped_states
+    from covering.point_discovery import discover_point_options, discovery_traps, option_data
+
+    config = PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=30, action_repeat=10,
+                                  trap_clusters=12, trap_dwell=20, first_data="outside-traps")
+    (first,) = discover_point_options(
+        1, "fall", discovery=config,
+        eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+        ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16, train_steps=10),
+        seed=3, observe_block=True)
+    data = option_data("fall", (), config, np.random.default_rng([3, 7, 0]), seed=3, index=0,
+                       observe_block=True)
+    first_draw = np.random.default_rng([3, 8, 0]).integers(2**31)   # the policy's generator
+    trapped = discovery_traps(data, config, np.random.default_rng(first_draw))
+    outside = ~trapped_states(trapped, data.continues)
+    assert 0 < (~outside).sum() < data.size
+    f_s = first.eigenfunction(data.obs)
+    assert first.option.threshold == percentile_threshold(f_s[outside], 10.0)
+    assert first.option.threshold != percentile_threshold(f_s, 10.0)
+    with pytest.raises(ConfigError, match="first_data must be one of"):
+        PointDiscoveryConfig(first_data="some")
+    with pytest.raises(ConfigError, match="first_data outside-traps changes the goal reward"):
+        PointDiscoveryConfig(first_data="outside-traps", option_reward="pseudo")
 
 
 def test_the_first_option_is_cached_once_for_any_later_settings(tmp_path):

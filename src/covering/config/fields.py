@@ -78,7 +78,8 @@ ADDED_SETTINGS = {"discovery.policy_inputs": "observation", "discovery.action_re
                   "discovery.trap_tolerance": 0.2, "discovery.trap_dwell": 100,
                   "discovery.initiation": "complement", "discovery.later_k": -1.0,
                   "discovery.later_f_inputs": "same", "discovery.later_orient": "same",
-                  "discovery.later_data": "all", "discovery.later_restart": "never",
+                  "discovery.first_data": "all", "discovery.later_data": "all",
+                  "discovery.later_restart": "never",
                   "discovery.first_policy_fits": 1, "discovery.later_ends": "one",
                   "discovery.later_opening": "none", "discovery.later_walk": "options"}
 """Settings added after results made without them existed (run ids, cached options), each by

@@ -58,6 +58,12 @@ class PointDiscoveryConfig:
     later_orient: str = arg("same", "sign of the f of the options after the first: same "
                                     "(orient) or one of orient's choices",
                             choices=("same", *TRAP_ORIENTATIONS))
+    first_data: str = arg("all", "what the first option is made from: all (Algorithm 1: "
+                                 "every transition) or outside-traps (as later_data: f, beta' "
+                                 "and the goal reward from the transitions in none of the "
+                                 "data's traps, where f's end would otherwise be a trap, like "
+                                 "PointFall's robot fallen into the chasm)",
+                          choices=OPTION_DATA)
     later_data: str = arg("all", "what the options after the first are made from: all "
                                  "(Algorithm 1: every transition) or outside-traps (f, beta' "
                                  "and the goal reward from the transitions in none of the "
@@ -181,21 +187,23 @@ class PointDiscoveryConfig:
                 f"later_k must be in [0, 100] (negative: k), got {self.later_k}")
         require_choice("later_f_inputs", self.later_f_inputs, ("same", *POINT_F_INPUTS))
         require_choice("later_orient", self.later_orient, ("same", *TRAP_ORIENTATIONS))
+        require_choice("first_data", self.first_data, OPTION_DATA)
         require_choice("later_data", self.later_data, OPTION_DATA)
         require_choice("later_restart", self.later_restart, RESTARTS)
         require_choice("later_ends", self.later_ends, LATER_ENDS)
         require_choice("later_opening", self.later_opening, OPENINGS)
         require_choice("later_walk", self.later_walk, WALKS)
-        require(self.later_data == "all" or self.option_reward == "goal",
-                f"later_data {self.later_data} changes the goal reward: set option_reward "
-                f"goal, got {self.option_reward}")
+        for name, data in (("first_data", self.first_data), ("later_data", self.later_data)):
+            require(data == "all" or self.option_reward == "goal",
+                    f"{name} {data} changes the goal reward: set option_reward goal, got "
+                    f"{self.option_reward}")
         require_choice("orient", self.orient, TRAP_ORIENTATIONS)
         for index, name in ((0, "orient"), (1, "later_orient")):
             require(self.for_option(index).orient != "latest-untrapped"
                     or self.finds_traps(index),
                     f"{name} latest-untrapped compares sets outside the data's traps, which "
-                    f"are found only with traps excluded or unrewarded (or, for later "
-                    f"options, later_data outside-traps): set one of them")
+                    f"are found only with traps excluded or unrewarded (or the option's "
+                    f"first_data or later_data outside-traps): set one of them")
         require_choice("option_reward", self.option_reward, OPTION_REWARDS)
         require(self.max_option_steps >= 0,
                  f"max_option_steps must be >= 0 (0: no cap), got {self.max_option_steps}")
@@ -222,9 +230,9 @@ class PointDiscoveryConfig:
 
     def for_option(self, index: int) -> OptionSettings:
         """The k, f inputs, orientation and data of option `index` (0: the first, which the
-        later_ settings leave alone)."""
+        later_ settings leave alone, its data first_data's)."""
         if index == 0:
-            return OptionSettings(self.k, self.f_inputs, self.orient, "all")
+            return OptionSettings(self.k, self.f_inputs, self.orient, self.first_data)
         return OptionSettings(self.k if self.later_k < 0 else self.later_k,
                               self.f_inputs if self.later_f_inputs == "same"
                               else self.later_f_inputs,
