@@ -336,64 +336,66 @@ def test_for_option_leaves_the_first_option_alone_and_sets_the_later_ones():
     assert first.finds_traps(0) and not first.finds_traps(1)
 
 
+def assert_beta_outside_traps(found, config, index: int, seed: int = 3) -> None:
+    """Option `index` of `found` (discovered with `config` from `seed` in PointFall): its beta'
+    is the k-th percentile of f over the states outside its data's traps (found with the
+    option's first policy draw), not over all of them."""
+    from covering.options import percentile_threshold, trapped_states
+    from covering.point_discovery import discovery_traps, option_data
+
+    data = option_data("fall", tuple(d.option for d in found[:index]), config,
+                       np.random.default_rng([seed, 7, index]), seed=seed, index=index,
+                       observe_block=True)
+    first_draw = np.random.default_rng([seed, 8, index]).integers(2**31)   # the policy's
+    trapped = discovery_traps(data, config, np.random.default_rng(first_draw))
+    outside = ~trapped_states(trapped, data.continues)
+    assert 0 < (~outside).sum() < data.size
+    f_s = found[index].eigenfunction(data.obs)
+    assert found[index].option.threshold == percentile_threshold(f_s[outside], 10.0)
+    assert found[index].option.threshold != percentile_threshold(f_s, 10.0)
+
+
+def discover_tiny_fall(config, n_options: int):
+    from covering.config import DDPGConfig, EigenConfig
+    from covering.point_discovery import discover_point_options
+
+    return discover_point_options(
+        n_options, "fall", discovery=config,
+        eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
+        ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16, train_steps=10),
+        seed=3, observe_block=True)
+
+
+def tiny_trap_discovery(**settings):
+    from covering.config import PointDiscoveryConfig
+
+    return PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=30, action_repeat=10,
+                                trap_clusters=12, trap_dwell=20, **settings)
+
+
 def test_later_options_made_outside_traps_take_beta_from_the_states_outside_them():
     """later_data outside-traps: option 2's f reads later_f_inputs, and beta' is the k-th
     percentile of f over the states outside the data's traps (found with the option's first
     policy draw), not over all of them; option 1 is the option made without the settings."""
-    from covering.config import DDPGConfig, EigenConfig, PointDiscoveryConfig
-    from covering.options import percentile_threshold, trapped_states
-    from covering.point_discovery import discover_point_options, discovery_traps
-
-    def discovery(**later):
-        return PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=30, action_repeat=10,
-                                    trap_clusters=12, trap_dwell=20, **later)
-
-    def discover(config):
-        return discover_point_options(
-            2, "fall", discovery=config,
-            eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
-            ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16,
-                            train_steps=10), seed=3, observe_block=True)
-
-    config = discovery(later_f_inputs="position", later_data="outside-traps")
-    plain, later = discover(discovery()), discover(config)
+    config = tiny_trap_discovery(later_f_inputs="position", later_data="outside-traps")
+    plain, later = discover_tiny_fall(tiny_trap_discovery(), 2), discover_tiny_fall(config, 2)
     assert later[0].option.threshold == plain[0].option.threshold
     assert later[0].eigenfunction.columns != (0, 1) and later[1].eigenfunction.columns == (0, 1)
-    data = sample_point("fall", 3, 200, np.random.default_rng([3, 7, 1]),
-                        options=(later[0].option,), observe_block=True, action_repeat=10)
-    first_draw = np.random.default_rng([3, 8, 1]).integers(2**31)   # the policy's generator
-    trapped = discovery_traps(data, config, np.random.default_rng(first_draw))
-    outside = ~trapped_states(trapped, data.continues)
-    assert 0 < (~outside).sum() < data.size
-    f_s = later[1].eigenfunction(data.obs)
-    assert later[1].option.threshold == percentile_threshold(f_s[outside], 10.0)
-    assert later[1].option.threshold != percentile_threshold(f_s, 10.0)
+    assert_beta_outside_traps(later, config, 1)
 
 
 def test_first_data_outside_traps_takes_option_1s_beta_from_the_states_outside_them():
     """first_data outside-traps: option 1's beta' is the k-th percentile of f over the states
-    outside its data's traps (found with the option's first policy draw); a bad choice, or
-    one with the pseudo-reward, is refused in one line."""
-    from covering.config import ConfigError, DDPGConfig, EigenConfig, PointDiscoveryConfig
-    from covering.options import percentile_threshold, trapped_states
-    from covering.point_discovery import discover_point_options, discovery_traps, option_data
+    outside its data's traps (found with the option's first policy draw), and f is learned
+    there, not on all the data (same samples and seed); a bad choice, or one with the
+    pseudo-reward, is refused in one line."""
+    from covering.config import ConfigError, PointDiscoveryConfig
 
-    config = PointDiscoveryConfig(episodes=3, steps=200, max_option_steps=30, action_repeat=10,
-                                  trap_clusters=12, trap_dwell=20, first_data="outside-traps")
-    (first,) = discover_point_options(
-        1, "fall", discovery=config,
-        eigen=EigenConfig(eta=1.0, hidden=(8,), train_steps=20, batch_size=64),
-        ddpg=DDPGConfig(actor_hidden=(8,), critic_hidden=(8, 8), batch_size=16, train_steps=10),
-        seed=3, observe_block=True)
-    data = option_data("fall", (), config, np.random.default_rng([3, 7, 0]), seed=3, index=0,
-                       observe_block=True)
-    first_draw = np.random.default_rng([3, 8, 0]).integers(2**31)   # the policy's generator
-    trapped = discovery_traps(data, config, np.random.default_rng(first_draw))
-    outside = ~trapped_states(trapped, data.continues)
-    assert 0 < (~outside).sum() < data.size
-    f_s = first.eigenfunction(data.obs)
-    assert first.option.threshold == percentile_threshold(f_s[outside], 10.0)
-    assert first.option.threshold != percentile_threshold(f_s, 10.0)
+    config = tiny_trap_discovery(first_data="outside-traps")
+    (plain,), found = discover_tiny_fall(tiny_trap_discovery(), 1), discover_tiny_fall(config, 1)
+    assert_beta_outside_traps(found, config, 0)
+    obs = sample_point("fall", 1, 50, np.random.default_rng(0), observe_block=True).obs
+    assert not np.allclose(found[0].eigenfunction(obs), plain.eigenfunction(obs))   # f too
     with pytest.raises(ConfigError, match="first_data must be one of"):
         PointDiscoveryConfig(first_data="some")
     with pytest.raises(ConfigError, match="first_data outside-traps changes the goal reward"):
