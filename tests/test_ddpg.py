@@ -336,3 +336,21 @@ def test_td3_bc_keeps_the_actor_near_the_datas_actions():
     assert gaps[0.05] < 0.15 < gaps[0.0]
     with pytest.raises(ConfigError, match="bc_alpha must be >= 0"):
         DDPGConfig(bc_alpha=-1.0)
+
+
+def test_the_defaults_are_the_proxy_settings():
+    """HIRO's proxy (../shared/specs/learners.md): actor 2 x 300, critic 300 on the state then
+    300 on (that, action), Adam 1e-4 and 1e-3, batch 100, gamma 0.99, tau 0.001, noise 0.1."""
+    config = DDPGConfig()
+    assert (config.batch_size, config.gamma, config.tau, config.exploration_noise) == \
+        (100, 0.99, 0.001, 0.1)
+    ddpg = DDPG(-np.ones(7), np.ones(7), -np.ones(2), np.ones(2),
+                generator=torch.Generator().manual_seed(0))
+    actor = [(m.in_features, m.out_features) for m in ddpg.actor.body
+             if isinstance(m, torch.nn.Linear)]
+    assert actor == [(7, 300), (300, 300), (300, 2)]
+    critic = [(m.in_features, m.out_features) for m in ddpg.critic.modules()
+              if isinstance(m, torch.nn.Linear)]
+    assert critic == [(7, 300), (302, 300), (300, 1)]
+    assert ddpg.actor_optimiser.param_groups[0]["lr"] == 1e-4
+    assert ddpg.critic_optimiser.param_groups[0]["lr"] == 1e-3

@@ -154,3 +154,19 @@ def test_the_high_level_updates_once_per_train_every_transitions():
     assert updates(1) == 17 and updates(4) == 5
     with pytest.raises(ConfigError, match="train_every must be at least 1"):
         DQNConfig(train_every=0)
+
+
+def test_the_defaults_are_the_papers_high_level():
+    """Appendix A.2 (../shared/specs/learners.md): two layers of 400 with batch norm and ReLU,
+    Adam 1e-4, batch 64, the target tracking at 0.001 per step, epsilon 0.05."""
+    config = DQNConfig()
+    assert (config.lr, config.batch_size, config.tau, config.epsilon) == (1e-4, 64, 0.001, 0.05)
+    dqn = DoubleDQN(7, 9, obs_low=-np.ones(7), obs_high=np.ones(7),
+                    generator=torch.Generator().manual_seed(0))
+    layers = list(dqn.online.body)
+    widths = [m.out_features for m in layers if isinstance(m, torch.nn.Linear)]
+    assert widths == [400, 400, 9]
+    kinds = [type(m).__name__ for m in layers]
+    assert kinds.count("BatchNorm1d") == 2 and kinds.count("ReLU") == 2
+    assert kinds.index("BatchNorm1d") < kinds.index("ReLU")   # batch norm before each ReLU
+    assert dqn.optimiser.param_groups[0]["lr"] == 1e-4

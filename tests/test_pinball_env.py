@@ -1,7 +1,6 @@
 """Tests for covering.envs.pinball.env and .vector: `covering/Pinball-v0`, its variants and the
 vector env over the batched kernel."""
 
-import importlib.util
 import json
 import pickle
 import warnings
@@ -10,6 +9,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from benchmark_scripts import load_benchmark
 from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
@@ -51,14 +51,6 @@ def _check_env_strict(env: gym.Env) -> None:
         warnings.simplefilter("error")
         warnings.filterwarnings("ignore", message=f".*{HEADLESS_WARNING}")
         check_env(env)
-
-
-def _benchmark():
-    spec = importlib.util.spec_from_file_location("pinball_speed",
-                                                  ROOT / "benchmarks" / "pinball_speed.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 # --- registration and the Gymnasium API --------------------------------------------------------
@@ -120,7 +112,7 @@ def test_config_path_matches_single_step_and_pure_python_baseline(tmp_path, name
     env = gym.make("covering/Pinball-v0", config=str(path), max_episode_steps=-1)
     config = load_config(path)
     assert env.unwrapped.config.name == name
-    baseline = _benchmark().PyPinball(config)
+    baseline = load_benchmark("pinball_speed").PyPinball(config)
     obs, _ = env.reset(seed=0)
     pure = reference = tuple(config.start_state.tolist())
     rng = np.random.default_rng(7)

@@ -6,12 +6,12 @@ one-ball function, the batched kernel and the benchmark's pure-Python baseline. 
 below are worked by hand: r = 0.02 moves a ball v * 0.001 per substep.
 """
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from benchmark_scripts import load_benchmark
 
 from covering.envs.pinball import load_config, parse_config, step, step_ball, step_batch
 
@@ -30,14 +30,6 @@ OPEN = "ball 0.02\ntarget 0.9 0.9 0.04\nstart 0.2 0.2\n"
 
 def load_golden(path: Path) -> dict:
     return json.loads(path.read_text())
-
-
-def benchmark_module():
-    spec = importlib.util.spec_from_file_location("pinball_speed",
-                                                  ROOT / "benchmarks" / "pinball_speed.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def replay(golden: dict, step_fn) -> tuple[np.ndarray, int | None]:
@@ -105,7 +97,7 @@ def test_batched_kernel_replays_goldens_of_a_config_together(config_name):
 def test_benchmark_baselines_replay_golden(stem):
     # The speed ratios compare equal work only if the baseline is the same physics.
     golden = load_golden(GOLDEN / f"{stem}.json")
-    bench = benchmark_module()
+    bench = load_benchmark("pinball_speed")
     model = bench.PyPinball(load_config(golden["config"].removesuffix(".cfg")))
     states, terminated_at = replay(golden, lambda s, a: model.step(tuple(map(float, s)), a))
     assert_matches(golden, states, terminated_at)

@@ -1,22 +1,13 @@
 """Smoke test of benchmarks/pinball_speed.py: a tiny run prints the table and the JSON object."""
 
-import importlib.util
 import json
-from pathlib import Path
 
-BENCHMARK = Path(__file__).resolve().parents[1] / "benchmarks" / "pinball_speed.py"
-
-
-def _benchmark():
-    spec = importlib.util.spec_from_file_location("pinball_speed", BENCHMARK)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from benchmark_scripts import BENCHMARKS, load_benchmark
 
 
 def test_benchmark_json_and_table(capsys, tmp_path, monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCHMARK.parent))  # as when run as a script
-    bench = _benchmark()
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # as when run as a script
+    bench = load_benchmark("pinball_speed")
     assert bench.main(["--json", "--episodes", "1", "--repeats", "1"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out["results"]) == {"pinball_medium_gp1", "pinball_hard_single"}

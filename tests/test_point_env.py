@@ -157,16 +157,29 @@ def test_the_block_moves_only_by_contact():
 
 
 @pytest.mark.parametrize("task, observe_block", [("maze", False), ("push", False),
-                                                 ("push", True), ("fall", True)])
+                                                 ("push", True), ("fall", False),
+                                                 ("fall", True)])
 def test_check_env(task, observe_block):
     env = gym.make(IDS[task], observe_block=observe_block).unwrapped
     check_env(env, skip_render_check=True)
     assert env.observation_space.shape == (10 if observe_block else 7,)
 
 
-def test_registered_time_limit_is_2000_steps():
-    env = gym.make("covering/PointMaze-v0")
+@pytest.mark.parametrize("task", IDS)
+def test_registered_time_limit_is_2000_steps(task):
+    env = gym.make(IDS[task])
     assert env.spec.max_episode_steps == 2000
+
+
+@pytest.mark.parametrize("offset, reached", [(GOAL_RADIUS - 0.1, True), (GOAL_RADIUS + 0.1, False)])
+def test_the_goal_counts_within_its_radius(offset, reached):
+    """PointMaze's goal (0, 8) with the robot still, just inside and just outside the radius
+    (east of it, in the free cell beside the goal's)."""
+    env = PointEnv("maze")
+    env.reset(seed=0, options={"xy": (LAYOUTS["maze"].goal[0] + offset, LAYOUTS["maze"].goal[1])})
+    _, reward, terminated, truncated, info = env.step(np.zeros(2))
+    assert info["goal_reached"] is reached and terminated is reached and not truncated
+    assert reward == (GOAL_REWARD if reached else pytest.approx(-offset / env._scale, abs=1e-3))
 
 
 def test_reset_and_step_give_the_info_a_controller_needs():
@@ -184,9 +197,10 @@ def test_reset_and_step_give_the_info_a_controller_needs():
     assert reward == pytest.approx(-13.5 / math.hypot(6, 15.5), abs=1e-6)
 
 
-def test_same_seed_same_episode_and_the_heading_is_random():
+@pytest.mark.parametrize("task", IDS)
+def test_same_seed_same_episode_and_the_heading_is_random(task):
     def episode(seed):
-        env = PointEnv("push", observe_block=True)
+        env = PointEnv(task, observe_block=task != "maze")
         obs = [env.reset(seed=seed)[0]]
         rng = np.random.default_rng(seed)
         for _ in range(200):
@@ -254,6 +268,22 @@ def test_auto_falls_back_to_the_state_drawing(monkeypatch):
     with pytest.warns(UserWarning, match="drawing the state"):
         image = env.render()
     assert image.shape == (32, 32, 3)
+
+
+@pytest.mark.parametrize("platform, display, libraries, backend", [
+    ("linux", None, {"EGL", "OSMesa"}, "egl"),
+    ("linux", None, {"OSMesa"}, "osmesa"),
+    ("linux", None, set(), None),          # neither: the state drawing
+    ("linux", ":0", {"EGL"}, None),        # a screen: MuJoCo's own choice
+    ("darwin", None, {"EGL"}, None),
+])
+def test_the_offscreen_backend_is_egl_else_osmesa(platform, display, libraries, backend):
+    from covering.envs.point import offscreen_backend
+
+    def find(name):
+        return f"lib{name}.so" if name in libraries else None
+
+    assert offscreen_backend(platform, display, find) == backend
 
 
 # --- bad input -------------------------------------------------------------------------------

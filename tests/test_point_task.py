@@ -156,3 +156,37 @@ def test_picks_csv_logs_each_option_run_the_agent_made(sweep_dir):
             "start_fell", "end_x", "end_y", "end_block_x", "end_block_y", "end_block_z",
             "end_fell"]
         assert all(int(p["steps"]) >= 1 and p["start_fell"] in "01" for p in picks)
+
+
+def test_the_point_offline_experiment_is_quick_by_default_and_writes_its_report(
+        tmp_path, monkeypatch, capsys):
+    """`covering experiment point-offline` runs the quick sweep unless --full (the bundled
+    names, both loadable), and writes Figures 3f-h and 4e-g and the option table; here its
+    quick sweep is swapped for a tiny PointMaze one."""
+    from covering.cli import main
+    from covering.experiments import experiment
+    from covering.experiments.spec import load_sweep
+
+    bundled = experiment.EXPERIMENTS["point-offline"]
+    assert bundled == experiment.Experiment(quick=("point-offline-quick",), full=("point-offline",))
+    quick, full = load_sweep("point-offline-quick"), load_sweep("point-offline")
+    assert quick.task == full.task == "point" and full.seeds == (0, 1, 2, 3, 4)
+    labels = {agent["label"] for agent in full.axes["agent"]}
+    assert {"flat", "base-pretrained", "dco-1", "dco-2", "dco-3"} <= labels
+    assert set(full.axes["task"]) == set(quick.axes["task"]) == {"maze", "push", "fall"}
+
+    spec = tmp_path / "tiny.py"
+    spec.write_text("from covering.experiments import Sweep\n"
+                    f"SWEEP = Sweep(name='tiny-point', task='point', seeds=(0,), "
+                    f"base={TINY | {'task': 'maze'}!r}, axes={{'agent': {AGENTS[::2]!r}}})\n")
+    monkeypatch.setitem(experiment.EXPERIMENTS, "point-offline",
+                        experiment.Experiment(quick=(str(spec),), full=("no-such-sweep",)))
+    assert main(["experiment", "point-offline", "--out", str(tmp_path / "runs"),
+                 "--backend", "serial", "--no-progress"]) == 0
+    text = (tmp_path / "runs" / "point-offline-quick.md").read_text()
+    assert text.startswith("# point-offline (reduced budget)")
+    assert "| dco-2 |" in text and "| flat |" in text
+    assert "path distance along the corridor" in text
+    plots = {p.name for p in (tmp_path / "runs" / "tiny-point" / "plots").iterdir()}
+    assert {"episode_return_vs_episode.png", "figure4_point.png"} <= plots
+    assert "report written to" in capsys.readouterr().out
