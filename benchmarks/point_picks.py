@@ -11,7 +11,9 @@ runs arrived in the option's termination set, split by the state they started fr
 - elsewhere: every other run, standing, the block not dropped.
 
 The share that arrived from the start is what the runs' reach rate measures (20 tries); the
-other rows say how the options do where the agent picks them.
+other rows say how the options do where the agent picks them. In PointFall, "dropped it" counts
+the arrivals that dropped the block into the chasm themselves with the robot still up: for the
+bridge option, the arrivals that built the bridge.
 
     cd benchmarks && python point_picks.py ../runs/bridge-h64-60k-fall-picks/dco-3*_s0_* \
         --out ../docs/results/point_fall_picks.json --plot ../docs/results/point_fall_picks.png
@@ -53,6 +55,13 @@ def group_of(pick: dict) -> str:
     return "elsewhere"
 
 
+def dropped_it(pick: dict) -> bool:
+    """The run arrived, dropping the block into the chasm on the way, the robot still up."""
+    return ("end_block_z" in pick and int(pick["reached"]) and not int(pick["end_fell"])
+            and float(pick["start_block_z"]) >= DROPPED_BELOW
+            and float(pick["end_block_z"]) < DROPPED_BELOW)
+
+
 def tally(picks: list[dict]) -> dict:
     """Per option and group: runs, arrivals, runs cut by the time limit or the goal, and the
     median duration; plus the share of the option's steps spent in each group."""
@@ -74,6 +83,7 @@ def tally(picks: list[dict]) -> dict:
                 "share_of_steps": sum(durations) / steps,
                 "fell_during": sum(int(p["end_fell"]) and not int(p["start_fell"])
                                    for p in runs),
+                "dropped_it": sum(dropped_it(p) for p in runs),
             }
         out[str(option)] = rows
     return out
@@ -116,9 +126,9 @@ def main() -> None:
     parser.add_argument("--plot", help="draw the first run's picks over PointFall to this file")
     args = parser.parse_args()
     results, lines = {}, [
-        "| run | option | started | runs | arrived | cut | fell in during it "
+        "| run | option | started | runs | arrived | dropped it | cut | fell in during it "
         "| median steps | share of the option's steps |",
-        "|---|---:|---|---:|---:|---:|---:|---:|---:|"]
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
     for run in args.runs:
         path = Path(run) / "picks.csv"
         if not path.is_file():
@@ -136,7 +146,8 @@ def main() -> None:
             for group, row in rows.items():
                 lines.append(
                     f"| {name} | {option} | {group} | {row['runs']} | {row['reached']} "
-                    f"({row['reached'] / row['runs']:.0%}) | {row['cut']} | {row['fell_during']} "
+                    f"({row['reached'] / row['runs']:.0%}) | {row['dropped_it']} | {row['cut']} "
+                    f"| {row['fell_during']} "
                     f"| {row['median_steps']:.0f} | {row['share_of_steps']:.0%} |")
     report(args.out, args.json, results, {"runs": args.runs}, "\n".join(lines))
 
