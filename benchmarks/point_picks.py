@@ -17,6 +17,7 @@ bridge option, the arrivals that built the bridge.
 
     cd benchmarks && python point_picks.py ../runs/bridge-h64-60k-fall-picks/dco-3*_s0_* \
         --out ../docs/results/point_fall_picks.json --plot ../docs/results/point_fall_picks.png
+    python point_picks.py ../docs/results/runs/point-offline/dco-3-* --agents dco-3-first-untrapped
 
 `--plot` draws the first run's picks over PointFall, one panel per option: a line from where
 each run started to where it ended, green where it arrived, red where it did not, grey where
@@ -118,13 +119,28 @@ def plot_picks(picks: list[dict], title: str, path: str) -> None:
     plt.close(fig)
 
 
+def of_agents(runs: list[str], agents: list[str]) -> list[str]:
+    """The runs whose agent label is one of `agents`, by agent in that order, then by seed."""
+    labelled = []
+    for run in runs:
+        summary = json.loads((Path(run) / "summary.json").read_text())
+        agent = summary.get("labels", {}).get("agent")
+        if agent in agents:
+            labelled.append((agents.index(agent), summary["seed"], run))
+    return [run for *_, run in sorted(labelled)]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", help="run directories holding picks.csv")
     parser.add_argument("--out")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--plot", help="draw the first run's picks over PointFall to this file")
+    parser.add_argument("--agents", nargs="+",
+                        help="only the runs of these agents (their labels), in this order")
     args = parser.parse_args()
+    if args.agents:
+        args.runs = of_agents(args.runs, args.agents)
     results, lines = {}, [
         "| run | option | started | runs | arrived | dropped it | cut | fell in during it "
         "| median steps | share of the option's steps |",

@@ -34,3 +34,16 @@ def test_tally_by_where_the_run_started(picks):
     assert tally["at the start"]["dropped_it"] == 1 and tally["at the start"]["reached"] == 1
     assert tally["block moved"]["cut"] == 1 and tally["block moved"]["reached"] == 0
     assert tally["block moved"]["share_of_steps"] == 500 / (90 + 90 + 500 + 90)
+
+
+def test_of_agents_keeps_the_named_agents_runs_in_order(picks, tmp_path):
+    import json
+
+    runs = []
+    for agent, seed in (("b", 1), ("a", 2), ("c", 0), ("a", 0)):
+        run = tmp_path / f"{agent}{seed}"
+        run.mkdir()
+        (run / "summary.json").write_text(json.dumps({"labels": {"agent": agent}, "seed": seed}))
+        runs.append(str(run))
+    kept = picks.of_agents(runs, ["b", "a"])
+    assert [r.rsplit("/", 1)[1] for r in kept] == ["b1", "a0", "a2"]
