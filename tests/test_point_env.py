@@ -179,7 +179,8 @@ def test_the_goal_counts_within_its_radius(offset, reached):
     env.reset(seed=0, options={"xy": (LAYOUTS["maze"].goal[0] + offset, LAYOUTS["maze"].goal[1])})
     _, reward, terminated, truncated, info = env.step(np.zeros(2))
     assert info["goal_reached"] is reached and terminated is reached and not truncated
-    assert reward == (GOAL_REWARD if reached else pytest.approx(-offset / env._scale, abs=1e-3))
+    dense = pytest.approx(-offset / LAYOUTS["maze"].max_goal_distance, abs=1e-3)
+    assert reward == (GOAL_REWARD if reached else dense)
 
 
 def test_reset_and_step_give_the_info_a_controller_needs():
