@@ -54,14 +54,20 @@ def test_option_steps_cuts_the_agents_option_runs_not_discovery(sweep_dir):
 
 
 def test_one_seed_gives_one_result(sweep_dir, tmp_path):
+    """Every method, base-pretrained's pretraining episodes included: they once began from an
+    unseeded env, whose random heading came from the OS, so no two runs agreed."""
     again = tmp_path / "again"
     sweep = Sweep(name="point-tiny", task="point", seeds=(0,), base=TINY | {"task": "fall"},
-                  axes={"agent": AGENTS[2:]})
-    assert run_sweep(sweep, again, backend="serial", progress=False).failed == {}
-    first = next(r for r in load_results(sweep_dir).runs if r["labels"]["agent"] == "dco-2")
-    second = load_results(again).runs[0]
-    assert (first["dir"] / "metrics.csv").read_bytes() == \
-        (second["dir"] / "metrics.csv").read_bytes()
+                  axes={"agent": AGENTS})
+    assert run_sweep(sweep, again, backend="serial", progress=False, cache=None).failed == {}
+    first = {r["labels"]["agent"]: r for r in load_results(sweep_dir).runs}
+    for second in load_results(again).runs:
+        agent = second["labels"]["agent"]
+        assert (first[agent]["dir"] / "metrics.csv").read_bytes() == \
+            (second["dir"] / "metrics.csv").read_bytes(), agent
+        assert first[agent]["metrics"].get("pretraining_return") == \
+            second["metrics"].get("pretraining_return"), agent
+    assert "pretraining_return" in first["base-pretrained"]["metrics"]
 
 
 @pytest.mark.parametrize("fields, match", [

@@ -24,15 +24,19 @@ def learn_task(env, agent, rng: np.random.Generator, ctx, *, episodes: int, seed
     episode's option records to options.csv where the run has a directory, and with
     `pick_row` (a `covering.agent.Pick` -> dict of columns) one row per option run to
     picks.csv, beginning with the episode. Returns the
-    summary: pretraining and total seconds since `started`, mean and final (last 10) returns,
+    summary: pretraining and total seconds since `started`, pretraining's mean return and goal
+    rate, the recorded episodes' mean and final (last 10) returns,
     the goal rate, each option's record, and online discovery's."""
     from covering.agent import run_episode
 
-    for _ in range(pretraining):
-        run_episode(env, agent, rng)
-    if pretraining:
-        ctx.log(f"pretrained on the reward for {pretraining} episodes")
+    pretrained = [run_episode(env, agent, rng, seed=seed if i == 0 else None)
+                  for i in range(pretraining)]   # seeded, as the recorded episodes are below
     summary = {"pretraining_seconds": time.perf_counter() - started}
+    if pretrained:
+        ctx.log(f"pretrained on the reward for {pretraining} episodes")
+        summary.update(
+            pretraining_return=float(np.mean([r.episode_return for r in pretrained])),
+            pretraining_goal_rate=float(np.mean([r.terminated for r in pretrained])))
     between = None
     if online is not None:
         env, between = online.wrap(env), online.between
