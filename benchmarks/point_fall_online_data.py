@@ -30,11 +30,18 @@ torch.set_num_threads(1)
 
 
 def fall_run(spec: str, agent: str, seed: int = 0):
-    """The PointFall run of `agent` in the bundled or given sweep `spec`, for `seed`."""
+    """The PointFall run of `agent` in the bundled or given sweep `spec`, for `seed`; the
+    bundled point-offline's agents include the PointFall variants it moved to a spec of their
+    own (point-fall-variants, the same run ids)."""
     from covering.experiments.spec import expand, load_sweep
 
-    return next(r for r in expand(load_sweep(spec))
-                if r.labels == {"agent": agent, "task": "fall"} and r.seed == seed)
+    specs = [spec, *(["point-fall-variants"] if spec == "point-offline" else [])]
+    runs = [r for name in specs for r in expand(load_sweep(name))
+            if r.labels == {"agent": agent, "task": "fall"} and r.seed == seed]
+    if not runs:
+        raise SystemExit(f"no PointFall run of agent {agent!r} with seed {seed} in "
+                         f"{' or '.join(specs)}: check --agent, --seeds and --spec")
+    return runs[0]
 
 
 def save_option_data(folder: str, seed: int, index: int, data) -> None:
