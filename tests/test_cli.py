@@ -313,3 +313,15 @@ def test_none_refuses_options_and_directory_is_not_a_map(capsys, tmp_path):
     rc, out, err = run(capsys, "eigen", "--env", f"grid:{tmp_path}")
     _assert_one_line_error(rc, out, err)
     assert "is a directory" in err
+
+
+def test_an_interrupt_says_how_to_go_on_for_the_command_interrupted():
+    import argparse
+
+    from covering.cli import interrupted_hint
+
+    sweep = interrupted_hint(argparse.Namespace(command="sweep", out="runs/x"))
+    experiment = interrupted_hint(argparse.Namespace(command="experiment", out="runs"))
+    assert "kept in runs/x" in sweep and "--resume" in sweep
+    assert "kept in runs" in experiment and "--resume" not in experiment
+    assert interrupted_hint(argparse.Namespace(command="eigen")) == ""

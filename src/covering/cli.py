@@ -108,7 +108,11 @@ def make_parser() -> argparse.ArgumentParser:
                        help="compute every discovery afresh and store none")
 
     experiment = sub.add_parser("experiment", help="run the sweeps behind a result of the "
-                                                   "paper, with reports and figures")
+                                                   "paper, with reports and figures",
+                                description="Run the sweeps behind a result of the paper and "
+                                            "write its report. It always resumes: run the same "
+                                            "command again with the same --out, and the runs "
+                                            "finished there are kept and the rest are run.")
     experiment.add_argument("name", choices=("pinball-offline", "point-offline", "online",
                                              "atari"),
                             help="pinball-offline: Figure 3e, Table 1 and Figure 4a-d; "
@@ -328,6 +332,17 @@ def run(args: argparse.Namespace) -> dict:
                                    progress=args.progress)
 
 
+def interrupted_hint(args: argparse.Namespace) -> str:
+    """What an interrupted command keeps, and how to go on: the sweeps keep finished runs."""
+    where = f" in {args.out}" if getattr(args, "out", None) else ""
+    if args.command == "sweep":
+        return (f"; finished runs are kept{where}, and the same command with --resume runs "
+                "the rest")
+    if args.command == "experiment":
+        return f"; finished runs are kept{where}, and the same command again runs the rest"
+    return ""
+
+
 def main(argv: list[str] | None = None) -> int:
     from covering.eigenfunction import DatasetError
     from covering.io import CheckpointError
@@ -340,9 +355,7 @@ def main(argv: list[str] | None = None) -> int:
             return run_experiment_command(args)
         result = run(args)
     except KeyboardInterrupt:
-        where = f" in {args.out}" if getattr(args, "out", None) else ""
-        print(f"covering: interrupted; finished runs are kept{where}, and `covering sweep ... "
-              "--resume` runs the rest", file=sys.stderr)
+        print(f"covering: interrupted{interrupted_hint(args)}", file=sys.stderr)
         return 130
     except (ValueError, RuntimeError, DatasetError, CheckpointError, OSError) as err:
         # ConfigError and MapError are ValueErrors: all user-facing, one line each.
