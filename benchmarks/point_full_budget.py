@@ -3,17 +3,18 @@
 Expands the bundled sweep (`point-offline` by default) into its run ids, looks each one up in
 the folders given (the first that holds it wins: an archive, then older draws of the same id),
 and sums `timing.wall_seconds` from the runs' summaries. A run found nowhere is counted at the
-mean of the found runs of its agent and task, and listed. The makespan on `--workers` workers
-is the longest-first schedule of those per-run times, as the runner's pool would take them
-with every run ready at the start.
+mean of the found runs of its agent and task, and listed. The hours on `--workers` workers are
+a longest-first schedule of those per-run times: a good schedule, not the runner's (it takes
+runs in the spec's order, so its finish can be later).
 
     .venv/bin/python benchmarks/point_full_budget.py docs/results/runs/point-offline \
         docs/results/runs/point-offline-unseeded --workers 2 \
         --out docs/results/point_full_budget.json
 
 The times are what each run took on the day it ran (its summary's `finished` date), beside
-whatever else ran then, and with the discovery cache as that day's sweep had it: a fresh
-machine computes each seed's first options once and its other dco agents reuse them, as here.
+whatever else ran then, and with the discovery cache as that day's sweep had it. A fresh
+machine computes each seed's shared first options once, as the paper's dco agents here did;
+an agent whose options an agent outside the spec made first (in the cache) is undercounted.
 """
 
 from __future__ import annotations
@@ -62,44 +63,44 @@ def main() -> None:
     args = parser.parse_args()
     if args.workers < 1:
         parser.error(f"--workers must be at least 1, got {args.workers}")
-    runs = [r for r in expand(load_sweep(args.spec))
-            if args.agents is None or r.labels["agent"] in args.agents]
-    if not runs:
-        parser.error(f"no run of the agents {args.agents} in {args.spec}: check the labels")
+    runs = expand(load_sweep(args.spec))
+    unknown = set(args.agents or ()) - {r.labels["agent"] for r in runs}
+    if unknown:
+        parser.error(f"{args.spec} has no agent {', '.join(sorted(unknown))}: check the labels")
+    runs = [r for r in runs if args.agents is None or r.labels["agent"] in args.agents]
     found = run_times([r.run_id for r in runs], args.folders)
     groups: dict[tuple[str, str], list] = defaultdict(list)
     for r in runs:
         groups[(r.labels["agent"], r.labels["task"])].append(r.run_id)
 
-    results, per_run, missing, untimed, lines = {}, [], [], [], [
+    results, per_run, estimated, untimed, lines = {}, [], [], [], [
         "| agent | task | runs found | minutes a run, mean (min-max) | worker-hours | dates |",
         "|---|---|---:|---:|---:|---|"]
     for (agent, task), ids in groups.items():
         times = [found[i][0] for i in ids if i in found]
         if not times:
-            missing.extend(ids)
             untimed.extend(ids)
             lines.append(f"| {agent} | {task} | 0 of {len(ids)} | - | - | - |")
             continue
         mean = sum(times) / len(times)
-        estimated = times + [mean] * (len(ids) - len(times))
-        missing.extend(i for i in ids if i not in found)
-        per_run.extend(estimated)
+        group = times + [mean] * (len(ids) - len(times))
+        estimated.extend(i for i in ids if i not in found)
+        per_run.extend(group)
         dates = sorted({found[i][1] for i in ids if i in found})
         results[f"{agent}/{task}"] = {"found": len(times), "runs": len(ids),
                                       "mean_minutes": mean / 60,
-                                      "worker_hours": sum(estimated) / 3600, "dates": dates}
+                                      "worker_hours": sum(group) / 3600, "dates": dates}
         lines.append(f"| {agent} | {task} | {len(times)} of {len(ids)} | {mean / 60:.1f} "
                      f"({min(times) / 60:.1f}-{max(times) / 60:.1f}) | "
-                     f"{sum(estimated) / 3600:.2f} | {', '.join(dates)} |")
+                     f"{sum(group) / 3600:.2f} | {', '.join(dates)} |")
     total, span = sum(per_run) / 3600, makespan(per_run, args.workers) / 3600
-    lines.append(f"\n{len(runs)} runs, {len(runs) - len(missing)} found; "
+    lines.append(f"\n{len(runs)} runs, {len(found)} found; "
                  f"{total:.1f} worker-hours; {span:.1f} hours on {args.workers} workers"
                  + (f"; {len(untimed)} runs of agents never timed, left out" if untimed else ""))
     report(args.out, args.json, results,
            {"spec": args.spec, "agents": args.agents, "folders": [str(f) for f in args.folders],
-            "workers": args.workers, "runs": len(runs), "found": len(runs) - len(missing),
-            "estimated": sorted(set(missing) - set(untimed)), "left_out": sorted(untimed),
+            "workers": args.workers, "runs": len(runs), "found": len(found),
+            "estimated": sorted(estimated), "left_out": sorted(untimed),
             "worker_hours": total, "makespan_hours": span},
            "\n".join(lines))
 
